@@ -1,0 +1,631 @@
+//! One trial, end to end: place the object → settle → move to the observation pose → capture depth →
+//! segment → propose grasps → plan (IK for pregrasp, straight approach and lift) → execute in physics
+//! (approach, close, lift, hold) → score. Data flows one way; ground truth reaches only the oracle and
+//! scoring.
+
+use std::time::Instant;
+
+use nalgebra::{Point3, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::error::Result;
+use crate::grasp::{AntipodalGenerator, AntipodalSettings, GraspCandidate, GraspGenerator, GraspRequest, GripperModel};
+use crate::math::{rotation_from_zy, to_pose, Iso};
+use crate::physics::{EngineKind, PhysicsEngine, PhysicsSettings};
+use crate::robot::{DlsIk, InverseKinematics, Robot};
+use crate::scene::{Layout, ObjectSpec, Scene};
+use crate::score::{judge, segmentation_iou, ExecutionTrace, FailureReason, ScoreSettings};
+use crate::segment::{resolve_part, OracleSegmenter, PartSegmenter, Prompt, PromptForm, SegmenterKind};
+use crate::sensor::{back_project, CloudSettings, SceneGeometry, SensorKind};
+
+/// Everything that identifies one episode; derived from a scenario.
+#[derive(Debug, Clone, Serialize)]
+pub struct EpisodeSpec {
+    pub episode_id: String,
+    pub scenario: String,
+    pub object: String,
+    pub part: String,
+    pub prompt: String,
+    pub prompt_form: PromptForm,
+    pub robot: String,
+    pub engine: EngineKind,
+    pub segmenter: SegmenterKind,
+    pub sensor: SensorKind,
+    pub placement: usize,
+    /// Seeds the object placement; shared by every robot and prompt form of the same placement.
+    pub placement_seed: u64,
+    /// Seeds everything else in the episode (grasp sampling, IK restarts, sensor noise).
+    pub seed: u64,
+}
+
+/// Durations and distances of the executed motion.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct MotionSettings {
+    /// Simulated time for the object to settle before anything moves (s).
+    pub settle: f64,
+    /// Pause at the observation pose before capture, letting the arm come to rest (s).
+    pub observe_pause: f64,
+    /// Pregrasp stand-off along the approach (m); matches DexGraspNet 2.0's 10 cm.
+    pub pregrasp_distance: f64,
+    /// Finger closing time (s) and the pause after it.
+    pub close_time: f64,
+    pub close_pause: f64,
+    /// Lift height (m) and hold time (s).
+    pub lift_height: f64,
+    pub hold: f64,
+    /// Candidates tried (in rank order) before the episode counts as unreachable.
+    pub max_candidates: usize,
+    /// Waypoint spacing of straight-line tool moves (m).
+    pub waypoint_spacing: f64,
+}
+
+impl Default for MotionSettings {
+    fn default() -> Self {
+        MotionSettings {
+            settle: 0.5,
+            observe_pause: 0.3,
+            pregrasp_distance: 0.10,
+            close_time: 0.5,
+            close_pause: 0.3,
+            lift_height: 0.15,
+            hold: 2.0,
+            max_candidates: 16,
+            waypoint_spacing: 0.01,
+        }
+    }
+}
+
+/// All settings that shape an episode, with documented defaults.
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct EpisodeSettings {
+    pub physics: PhysicsSettings,
+    pub cloud: CloudSettings,
+    pub grasp: AntipodalSettings,
+    pub score: ScoreSettings,
+    pub motion: MotionSettings,
+}
+
+/// A robot prepared for episodes in one layout: mounted, with its gripper model and observation pose.
+#[derive(Debug, Clone)]
+pub struct RobotRig {
+    pub robot: Robot,
+    pub gripper: GripperModel,
+    /// Full joint vector at the observation pose.
+    pub observe_q: Vec<f64>,
+    pub finger_links: Vec<usize>,
+}
+
+impl RobotRig {
+    pub fn new(mut robot: Robot, layout: &Layout) -> Result<Self> {
+        robot.world_from_base = layout.world_from_robot_base;
+        let o = robot.observe;
+        let base = robot.world_from_base;
+        let target = base * Point3::from(o.target);
+        let view = base.rotation * Vector3::new(o.tilt.sin(), 0.0, -o.tilt.cos());
+        let camera_rot = rotation_from_zy(&view, &(base.rotation * -Vector3::x()));
+        let world_from_camera = Iso::from_parts((target - view * o.distance).coords.into(), camera_rot);
+        let world_from_tcp = world_from_camera * robot.tcp_from_camera().inverse();
+        let base_from_tcp = base.inverse() * world_from_tcp;
+        let seed = robot.arm_q(&robot.home);
+        let arm_q = DlsIk::default().solve(&robot.model, &robot.arm, &base_from_tcp, &seed, 0)?;
+        let observe_q = robot.full_q(&arm_q, robot.gripper.max_width);
+        let finger_links = robot
+            .model
+            .joints
+            .iter()
+            .filter(|j| j.dof.is_some_and(|d| robot.finger_dofs.contains(&d)))
+            .map(|j| j.child)
+            .collect();
+        Ok(RobotRig {
+            gripper: GripperModel::from_robot(&robot),
+            robot,
+            observe_q,
+            finger_links,
+        })
+    }
+}
+
+/// One line of `episodes.jsonl`.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct EpisodeRecord {
+    pub episode_id: String,
+    pub scenario: String,
+    pub object: String,
+    pub part: String,
+    pub prompt: String,
+    pub prompt_form: String,
+    pub robot: String,
+    pub engine: String,
+    pub segmenter: String,
+    pub sensor: String,
+    pub placement: usize,
+    pub placement_seed: u64,
+    pub seed: u64,
+    pub success: bool,
+    pub lifted: bool,
+    pub on_part: bool,
+    /// IoU of predicted vs true part on the observed points; null when neither has points.
+    pub seg_iou: Option<f64>,
+    pub failure: Option<FailureReason>,
+    /// Human-readable detail of the failure (the error message, which check failed).
+    pub failure_detail: Option<String>,
+    pub cloud_points: usize,
+    pub true_part_points: usize,
+    pub mask_points: usize,
+    pub grasp_candidates: usize,
+    /// Rank (0-based) of the candidate executed.
+    pub grasp_rank: Option<usize>,
+    pub grasp_score: Option<f64>,
+    pub grasp_width: Option<f64>,
+    pub object_rise_m: f64,
+    pub hold_slip_m: f64,
+    pub approach_push_m: f64,
+    pub max_penetration_m: f64,
+    pub hold_contacts_on_part: usize,
+    pub hold_contacts_off_part: usize,
+    pub sim_time_s: f64,
+    pub settle_ms: f64,
+    pub capture_ms: f64,
+    pub segment_ms: f64,
+    pub grasp_ms: f64,
+    pub plan_ms: f64,
+    pub execute_ms: f64,
+    pub total_ms: f64,
+}
+
+impl EpisodeRecord {
+    fn new(spec: &EpisodeSpec) -> Self {
+        EpisodeRecord {
+            episode_id: spec.episode_id.clone(),
+            scenario: spec.scenario.clone(),
+            object: spec.object.clone(),
+            part: spec.part.clone(),
+            prompt: spec.prompt.clone(),
+            prompt_form: spec.prompt_form.label().to_string(),
+            robot: spec.robot.clone(),
+            engine: spec.engine.name().to_string(),
+            segmenter: spec.segmenter.name().to_string(),
+            sensor: spec.sensor.name().to_string(),
+            placement: spec.placement,
+            placement_seed: spec.placement_seed,
+            seed: spec.seed,
+            success: false,
+            lifted: false,
+            on_part: false,
+            seg_iou: None,
+            failure: None,
+            failure_detail: None,
+            cloud_points: 0,
+            true_part_points: 0,
+            mask_points: 0,
+            grasp_candidates: 0,
+            grasp_rank: None,
+            grasp_score: None,
+            grasp_width: None,
+            object_rise_m: 0.0,
+            hold_slip_m: 0.0,
+            approach_push_m: 0.0,
+            max_penetration_m: 0.0,
+            hold_contacts_on_part: 0,
+            hold_contacts_off_part: 0,
+            sim_time_s: 0.0,
+            settle_ms: 0.0,
+            capture_ms: 0.0,
+            segment_ms: 0.0,
+            grasp_ms: 0.0,
+            plan_ms: 0.0,
+            execute_ms: 0.0,
+            total_ms: 0.0,
+        }
+    }
+
+    fn fail(&mut self, reason: FailureReason, detail: impl Into<String>) {
+        self.failure = Some(reason);
+        self.failure_detail = Some(detail.into());
+    }
+}
+
+fn ms(t: Instant) -> f64 {
+    (t.elapsed().as_secs_f64() * 1e3 * 1000.0).round() / 1000.0
+}
+
+/// Minimum-jerk time scaling: s(τ) and ds/dτ for τ ∈ [0, 1].
+fn min_jerk(tau: f64) -> (f64, f64) {
+    let t = tau.clamp(0.0, 1.0);
+    let s = t * t * t * (10.0 - 15.0 * t + 6.0 * t * t);
+    let ds = 30.0 * t * t * (1.0 - 2.0 * t + t * t);
+    (s, ds)
+}
+
+/// A planned grasp: arm configurations for the pregrasp, the straight approach and the lift.
+#[derive(Debug, Clone)]
+pub struct GraspPlan {
+    pub pregrasp: Vec<f64>,
+    pub approach: Vec<Vec<f64>>,
+    pub lift: Vec<Vec<f64>>,
+    pub width: f64,
+}
+
+#[derive(Debug)]
+enum PlanError {
+    Unreachable(String),
+    Collision(String),
+}
+
+/// Straight tool line from `start` to `end` (base frame), as IK waypoints seeded one from the next.
+fn line_ik(robot: &Robot, ik: &DlsIk, start: &Iso, end: &Iso, seed: &[f64], spacing: f64, rng: u64) -> std::result::Result<Vec<Vec<f64>>, String> {
+    let length = (end.translation.vector - start.translation.vector).norm();
+    let n = ((length / spacing).ceil() as usize).max(2);
+    let mut out = Vec::with_capacity(n + 1);
+    let mut q = seed.to_vec();
+    for k in 0..=n {
+        let s = k as f64 / n as f64;
+        let pose = start.lerp_slerp(end, s);
+        let next = ik.solve(&robot.model, &robot.arm, &pose, &q, rng + k as u64).map_err(|e| e.to_string())?;
+        let jump = next.iter().zip(&q).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        if k > 0 && jump > 0.2 {
+            return Err(format!("joint jump of {jump:.2} rad between waypoints (IK branch switch)"));
+        }
+        q = next;
+        out.push(q.clone());
+    }
+    Ok(out)
+}
+
+/// Lowest point of the robot's links (except the base group) over the table top (m).
+fn table_clearance(robot: &Robot, arm_q: &[f64], width: f64, table_height: f64) -> f64 {
+    let q = robot.full_q(arm_q, width);
+    let poses = robot.world_link_poses(&q);
+    let base_group = robot.model.rigid_group(0);
+    let mut lowest = f64::INFINITY;
+    for (li, link) in robot.model.links.iter().enumerate() {
+        if base_group.contains(&li) {
+            continue;
+        }
+        for c in &link.collisions {
+            let (shape, shape_from_parry) = c.to_parry();
+            let aabb = shape.compute_aabb(&to_pose(&(poses[li] * c.link_from_shape * shape_from_parry)));
+            lowest = lowest.min(aabb.mins.z as f64 - table_height);
+        }
+    }
+    lowest
+}
+
+fn plan_grasp(rig: &RobotRig, candidate: &GraspCandidate, start_q: &[f64], table_height: f64, motion: &MotionSettings, rng: u64) -> std::result::Result<GraspPlan, PlanError> {
+    let robot = &rig.robot;
+    let ik = DlsIk::default();
+    let base_from_world = robot.world_from_base.inverse();
+    let flip = Iso::rotation(Vector3::z() * std::f64::consts::PI);
+    let mut last_err = PlanError::Unreachable("no IK solution".into());
+    let mut plans = Vec::new();
+    // A parallel jaw is symmetric under a half turn about the approach: try both, keep the nearer.
+    for (k, variant) in [Iso::identity(), flip].iter().enumerate() {
+        let world_from_tcp = candidate.world_from_tcp * variant;
+        let approach = world_from_tcp.rotation * Vector3::z();
+        let grasp = base_from_world * world_from_tcp;
+        let pre = base_from_world * Iso::from_parts((world_from_tcp.translation.vector - approach * motion.pregrasp_distance).into(), world_from_tcp.rotation);
+        let lifted = base_from_world * Iso::from_parts((world_from_tcp.translation.vector + Vector3::z() * motion.lift_height).into(), world_from_tcp.rotation);
+        let seed = robot.arm_q(start_q);
+        let rng = rng.wrapping_add(1000 * k as u64);
+        let pregrasp = match ik.solve(&robot.model, &robot.arm, &pre, &seed, rng) {
+            Ok(q) => q,
+            Err(e) => {
+                last_err = PlanError::Unreachable(format!("pregrasp: {e}"));
+                continue;
+            }
+        };
+        let approach_q = match line_ik(robot, &ik, &pre, &grasp, &pregrasp, motion.waypoint_spacing, rng + 1) {
+            Ok(w) => w,
+            Err(e) => {
+                last_err = PlanError::Unreachable(format!("approach: {e}"));
+                continue;
+            }
+        };
+        let grasp_q = approach_q.last().cloned().unwrap_or_else(|| pregrasp.clone());
+        let lift_q = match line_ik(robot, &ik, &grasp, &lifted, &grasp_q, motion.waypoint_spacing, rng + 500) {
+            Ok(w) => w,
+            Err(e) => {
+                last_err = PlanError::Unreachable(format!("lift: {e}"));
+                continue;
+            }
+        };
+        let clearance = std::iter::once(&pregrasp)
+            .chain(&approach_q)
+            .chain(&lift_q)
+            .map(|q| table_clearance(robot, q, candidate.width, table_height))
+            .fold(f64::INFINITY, f64::min);
+        if clearance < 0.002 {
+            last_err = PlanError::Collision(format!("arm passes {:.1} mm from the table", clearance * 1e3));
+            continue;
+        }
+        let dist: f64 = pregrasp.iter().zip(&seed).map(|(a, b)| (a - b).powi(2)).sum();
+        plans.push((
+            dist,
+            GraspPlan {
+                pregrasp,
+                approach: approach_q,
+                lift: lift_q,
+                width: candidate.width,
+            },
+        ));
+    }
+    plans
+        .into_iter()
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, p)| p)
+        .ok_or(last_err)
+}
+
+/// Drives the engine along planned motions and watches what physics does.
+struct Executor<'a> {
+    engine: Box<dyn PhysicsEngine>,
+    rig: &'a RobotRig,
+    /// Last commanded arm configuration and finger opening.
+    arm_cmd: Vec<f64>,
+    width_cmd: f64,
+    max_penetration: f64,
+    steps: usize,
+}
+
+#[derive(Clone, Copy)]
+enum Fingers {
+    Hold(f64),
+    Ramp { from: f64, to: f64 },
+}
+
+impl Executor<'_> {
+    fn command(&mut self, arm_q: &[f64], arm_qd: &[f64], width: f64, width_rate: f64) {
+        let robot = &self.rig.robot;
+        let q = robot.full_q(arm_q, width);
+        let mut qd = robot.full_q(arm_qd, width_rate);
+        for &d in &robot.finger_dofs {
+            qd[d] = width_rate / 2.0;
+        }
+        self.engine.set_joint_targets(&q, &qd);
+        self.arm_cmd = arm_q.to_vec();
+        self.width_cmd = width;
+    }
+
+    fn step(&mut self) -> Result<()> {
+        self.engine.step()?;
+        self.steps += 1;
+        if self.steps % 10 == 0 {
+            for c in self.engine.robot_object_contacts() {
+                self.max_penetration = self.max_penetration.max(c.depth);
+            }
+        }
+        Ok(())
+    }
+
+    /// Follows piecewise-linear arm waypoints under a minimum-jerk time scaling.
+    fn follow(&mut self, waypoints: &[Vec<f64>], duration: f64, fingers: Fingers, mut each: impl FnMut(&Self)) -> Result<()> {
+        let dt = self.engine.dt();
+        let steps = (duration / dt).ceil().max(1.0) as usize;
+        let segments = waypoints.len().saturating_sub(1).max(1);
+        for k in 1..=steps {
+            let tau = k as f64 / steps as f64;
+            let (s, ds) = min_jerk(tau);
+            let x = s * segments as f64;
+            let i = (x.floor() as usize).min(segments - 1);
+            let frac = x - i as f64;
+            let (a, b) = (&waypoints[i.min(waypoints.len() - 1)], &waypoints[(i + 1).min(waypoints.len() - 1)]);
+            let q: Vec<f64> = a.iter().zip(b).map(|(a, b)| a + (b - a) * frac).collect();
+            let qd: Vec<f64> = a.iter().zip(b).map(|(a, b)| (b - a) * segments as f64 * ds / duration).collect();
+            let (w, wd) = match fingers {
+                Fingers::Hold(w) => (w, 0.0),
+                Fingers::Ramp { from, to } => (from + (to - from) * s, (to - from) * ds / duration),
+            };
+            self.command(&q, &qd, w, wd);
+            self.step()?;
+            each(self);
+        }
+        Ok(())
+    }
+
+    fn pause(&mut self, duration: f64, each: impl FnMut(&Self)) -> Result<()> {
+        let q = self.arm_cmd.clone();
+        let w = self.width_cmd;
+        self.follow(&[q.clone(), q], duration, Fingers::Hold(w), each)
+    }
+
+    /// A joint-space move to `target`, timed so the peak joint speed stays under the limit.
+    fn move_to(&mut self, target: &[f64], fingers: Fingers) -> Result<()> {
+        let from = self.arm_cmd.clone();
+        let span = from.iter().zip(target).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        // Minimum-jerk peak speed is 1.875 · span / T.
+        let duration = (1.875 * span / self.rig.robot.control.max_joint_speed).max(0.6);
+        self.follow(&[from, target.to_vec()], duration, fingers, |_| {})
+    }
+
+    fn tool_duration(&self, length: f64) -> f64 {
+        (1.875 * length / self.rig.robot.control.tool_speed).max(0.6)
+    }
+
+    fn world_from_tcp(&self) -> Iso {
+        self.engine.link_poses()[self.rig.robot.tcp_link] * self.rig.robot.tip_from_tcp
+    }
+}
+
+/// Runs one episode. Never panics on bad input: every failure becomes a reason in the record.
+pub fn run_episode(spec: &EpisodeSpec, rig: &RobotRig, layout: &Layout, object: &ObjectSpec, settings: &EpisodeSettings) -> EpisodeRecord {
+    let start = Instant::now();
+    let mut rec = EpisodeRecord::new(spec);
+    let mut sim_time = 0.0;
+    if let Err(e) = run_stages(spec, rig, layout, object, settings, &mut rec, &mut sim_time) {
+        rec.fail(FailureReason::SimFault, e.to_string());
+    }
+    rec.sim_time_s = (sim_time * 1e6).round() / 1e6;
+    rec.total_ms = ms(start);
+    rec
+}
+
+fn run_stages(spec: &EpisodeSpec, rig: &RobotRig, layout: &Layout, object: &ObjectSpec, settings: &EpisodeSettings, rec: &mut EpisodeRecord, sim_time: &mut f64) -> Result<()> {
+    let robot = &rig.robot;
+    let motion = &settings.motion;
+    let Some(target_part) = resolve_part(object, &spec.part) else {
+        rec.fail(FailureReason::SegmenterFault, format!("object {} has no part `{}`", object.name, spec.part));
+        return Ok(());
+    };
+    let scene = Scene::place(layout, object, spec.placement_seed);
+    let table_height = layout.table.top_height;
+
+    // Settle, then move to the observation pose.
+    let t = Instant::now();
+    let engine = spec.engine.build(&scene, robot, &robot.home, &settings.physics)?;
+    let mut ex = Executor {
+        engine,
+        rig,
+        arm_cmd: robot.arm_q(&robot.home),
+        width_cmd: robot.gripper.max_width,
+        max_penetration: 0.0,
+        steps: 0,
+    };
+    ex.pause(motion.settle, |_| {})?;
+    let observe_arm = robot.arm_q(&rig.observe_q);
+    ex.move_to(&observe_arm, Fingers::Hold(robot.gripper.max_width))?;
+    ex.pause(motion.observe_pause, |_| {})?;
+    rec.settle_ms = ms(t);
+
+    // Capture: render with the true link poses; back-project with the camera pose the robot believes
+    // (forward kinematics of its measured joints), as a real system would.
+    let t = Instant::now();
+    let sensor = spec.sensor.build();
+    let true_links = ex.engine.link_poses();
+    let object_at_capture = ex.engine.object_pose();
+    let geometry = SceneGeometry::new(&scene, &object_at_capture, robot, &true_links);
+    let (frame, labels) = sensor.capture(&geometry, &true_links[robot.camera_link], spec.seed);
+    let believed_camera = robot.world_link_poses(&ex.engine.joint_positions())[robot.camera_link];
+    let (cloud, truth) = back_project(&frame, &labels, &believed_camera, table_height, layout.workspace.center_xy, &settings.cloud);
+    rec.cloud_points = cloud.len();
+    rec.true_part_points = truth.part_of_point.iter().filter(|p| **p == Some(target_part as u16)).count();
+    rec.capture_ms = ms(t);
+
+    // Segment.
+    let t = Instant::now();
+    let mask = Prompt::parse(&spec.prompt).and_then(|prompt| match spec.segmenter {
+        SegmenterKind::Oracle => OracleSegmenter::new(object, &truth).segment(&cloud, &prompt),
+    });
+    rec.segment_ms = ms(t);
+    let mask = match mask {
+        Ok(m) => m,
+        Err(e) => {
+            rec.fail(FailureReason::SegmenterFault, e.to_string());
+            return Ok(());
+        }
+    };
+    if mask.mask.len() != cloud.len() {
+        rec.fail(FailureReason::SegmenterFault, format!("mask has {} entries for {} points", mask.mask.len(), cloud.len()));
+        return Ok(());
+    }
+    rec.mask_points = mask.count();
+    rec.seg_iou = segmentation_iou(&mask, &truth, target_part);
+    if rec.mask_points < settings.grasp.min_points_between {
+        rec.fail(FailureReason::NoPartPoints, format!("mask holds {} points", rec.mask_points));
+        return Ok(());
+    }
+
+    // Propose grasps.
+    let t = Instant::now();
+    let generator = AntipodalGenerator::new(rig.gripper.clone(), settings.grasp.clone());
+    let candidates = generator.generate(&GraspRequest {
+        cloud: &cloud,
+        mask: &mask,
+        viewpoint: Point3::from(believed_camera.translation.vector),
+        table_height,
+        seed: spec.seed,
+    });
+    rec.grasp_ms = ms(t);
+    rec.grasp_candidates = candidates.len();
+    if candidates.is_empty() {
+        rec.fail(FailureReason::NoGrasp, "no collision-free antipodal grasp on the mask");
+        return Ok(());
+    }
+
+    // Plan: the first candidate, in rank order, with a reachable and table-free motion.
+    let t = Instant::now();
+    let current = robot.full_q(&ex.arm_cmd, ex.width_cmd);
+    let mut chosen = None;
+    let mut last = None;
+    for (rank, c) in candidates.iter().take(motion.max_candidates).enumerate() {
+        match plan_grasp(rig, c, &current, table_height, motion, spec.seed.wrapping_add(rank as u64 * 7919)) {
+            Ok(plan) => {
+                chosen = Some((rank, c, plan));
+                break;
+            }
+            Err(e) => last = Some(e),
+        }
+    }
+    rec.plan_ms = ms(t);
+    let Some((rank, candidate, plan)) = chosen else {
+        match last {
+            Some(PlanError::Collision(d)) => rec.fail(FailureReason::Collision, d),
+            Some(PlanError::Unreachable(d)) => rec.fail(FailureReason::Unreachable, d),
+            None => rec.fail(FailureReason::Unreachable, "no candidate tried"),
+        }
+        return Ok(());
+    };
+    rec.grasp_rank = Some(rank);
+    rec.grasp_score = Some(candidate.score);
+    rec.grasp_width = Some(plan.width);
+
+    // Execute: pregrasp, straight approach, close, lift, hold.
+    let t = Instant::now();
+    let width = plan.width;
+    ex.move_to(&plan.pregrasp, Fingers::Ramp { from: ex.width_cmd, to: width })?;
+    let approach_len = motion.pregrasp_distance;
+    ex.follow(&plan.approach, ex.tool_duration(approach_len), Fingers::Hold(width), |_| {})?;
+    let push = (ex.engine.object_pose().translation.vector - object_at_capture.translation.vector).norm();
+    ex.follow(&[ex.arm_cmd.clone(), ex.arm_cmd.clone()], motion.close_time, Fingers::Ramp { from: width, to: 0.0 }, |_| {})?;
+    ex.pause(motion.close_pause, |_| {})?;
+    ex.follow(&plan.lift, ex.tool_duration(motion.lift_height), Fingers::Hold(0.0), |_| {})?;
+    let tcp_from_object_start = ex.world_from_tcp().inverse() * ex.engine.object_pose();
+    let mut slip: f64 = 0.0;
+    let mut contacts = Vec::new();
+    let mut k = 0usize;
+    ex.pause(motion.hold, |e| {
+        k += 1;
+        if k % 10 == 0 {
+            let tcp_from_object = e.world_from_tcp().inverse() * e.engine.object_pose();
+            slip = slip.max((tcp_from_object.translation.vector - tcp_from_object_start.translation.vector).norm());
+            contacts.extend(e.engine.robot_object_contacts());
+        }
+    })?;
+    rec.execute_ms = ms(t);
+    *sim_time = ex.engine.time();
+
+    let trace = ExecutionTrace {
+        rise_end: ex.engine.object_pose().translation.z - object_at_capture.translation.z,
+        hold_slip: slip,
+        approach_push: push,
+        max_penetration: ex.max_penetration,
+        hold_contacts: contacts,
+    };
+    let verdict = judge(&trace, target_part, &rig.finger_links, &settings.score);
+    rec.lifted = verdict.lifted;
+    rec.on_part = verdict.on_part;
+    rec.success = verdict.failure.is_none();
+    rec.object_rise_m = round6(trace.rise_end);
+    rec.hold_slip_m = round6(trace.hold_slip);
+    rec.approach_push_m = round6(trace.approach_push);
+    rec.max_penetration_m = round6(trace.max_penetration);
+    rec.hold_contacts_on_part = trace.hold_contacts.iter().filter(|c| c.part == target_part).count();
+    rec.hold_contacts_off_part = trace.hold_contacts.len() - rec.hold_contacts_on_part;
+    if let Some(reason) = verdict.failure {
+        let detail = match reason {
+            FailureReason::WrongPart => {
+                let names: std::collections::BTreeSet<&str> = trace.hold_contacts.iter().filter(|c| c.part != target_part).map(|c| object.parts[c.part].name.as_str()).collect();
+                format!("contacts on {}", names.into_iter().collect::<Vec<_>>().join(", "))
+            }
+            FailureReason::Collision => format!("approach pushed the object {:.1} mm", push * 1e3),
+            _ => format!("object rose {:.1} mm, slipped {:.1} mm in hand", trace.rise_end * 1e3, trace.hold_slip * 1e3),
+        };
+        rec.fail(reason, detail);
+    }
+    Ok(())
+}
+
+fn round6(v: f64) -> f64 {
+    (v * 1e6).round() / 1e6
+}

@@ -1,0 +1,267 @@
+//! Antipodal parallel-jaw grasps from a partial point cloud, in the manner of GraspNet-style analytic
+//! samplers: contact pairs on the masked part whose connecting line lies inside both friction cones, a
+//! fan of approach directions around each closing axis, and a collision check of the gripper boxes (swept
+//! along the approach) against the *whole* observed cloud and the table plane.
+
+use nalgebra::{Point3, Rotation3, Unit, UnitQuaternion, Vector3};
+use rand::seq::SliceRandom;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use super::{estimate_normals, GraspCandidate, GraspGenerator, GraspRequest, GripperModel, VoxelGrid};
+use crate::math::{rotation_from_zy, Iso};
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct AntipodalSettings {
+    /// Friction coefficient assumed for the friction-cone test (GraspNet evaluates μ from 0.2 to 1.2).
+    pub friction: f64,
+    /// How many first contacts to sample on the part.
+    pub samples: usize,
+    /// Rotations of the approach about the closing axis, away from top-down (rad).
+    pub approach_angles: Vec<f64>,
+    /// How far past the contact midpoint the TCP may go along the approach (m).
+    pub depths: Vec<f64>,
+    /// Extra opening on each side beyond the contact distance (m).
+    pub clearance: f64,
+    /// Length of the straight approach from the pregrasp (m); its swept volume must be free.
+    pub approach_distance: f64,
+    /// Cloud points closer than this to a gripper box count as a collision (m).
+    pub collision_margin: f64,
+    /// Gripper boxes must stay this far above the table (m).
+    pub table_clearance: f64,
+    /// Minimum number of part points between the pads.
+    pub min_points_between: usize,
+    /// Radius for normal estimation (m).
+    pub normal_radius: f64,
+    pub top_k: usize,
+}
+
+impl Default for AntipodalSettings {
+    fn default() -> Self {
+        AntipodalSettings {
+            friction: 0.8,
+            samples: 300,
+            approach_angles: vec![0.0, 0.35, -0.35, 0.7, -0.7, 1.05, -1.05, 1.4, -1.4],
+            depths: vec![0.0, 0.008, 0.016],
+            clearance: 0.012,
+            approach_distance: 0.10,
+            collision_margin: 0.002,
+            table_clearance: 0.003,
+            min_points_between: 4,
+            normal_radius: 0.007,
+            top_k: 16,
+        }
+    }
+}
+
+pub struct AntipodalGenerator {
+    pub gripper: GripperModel,
+    pub settings: AntipodalSettings,
+}
+
+struct Pair {
+    a: usize,
+    b: usize,
+    quality: f64,
+}
+
+impl AntipodalGenerator {
+    pub fn new(gripper: GripperModel, settings: AntipodalSettings) -> Self {
+        AntipodalGenerator { gripper, settings }
+    }
+
+    fn pairs(&self, points: &[Point3<f64>], normals: &[Vector3<f64>], masked: &[usize], grid: &VoxelGrid, mask: &[bool], rng: &mut ChaCha8Rng) -> Vec<Pair> {
+        let cos_cone = (1.0 / (1.0 + self.settings.friction.powi(2))).sqrt(); // cos(atan μ)
+        let max_span = self.gripper.max_width - 2.0 * self.settings.clearance;
+        let mut firsts = masked.to_vec();
+        firsts.shuffle(rng);
+        firsts.truncate(self.settings.samples);
+        let mut pairs = Vec::new();
+        for &a in &firsts {
+            let mut best: Option<Pair> = None;
+            grid.for_each_within(points, &points[a], max_span, |b| {
+                if !mask[b] || b == a {
+                    return;
+                }
+                let d = points[b] - points[a];
+                let dist = d.norm();
+                if dist < 0.004 {
+                    return;
+                }
+                let u = d / dist;
+                // Finger at a pushes along +u: it must lie in the cone about the inward normal −n_a.
+                let ca = -normals[a].dot(&u);
+                let cb = normals[b].dot(&u);
+                let q = ca.min(cb);
+                if q >= cos_cone && best.as_ref().is_none_or(|p| q > p.quality) {
+                    best = Some(Pair {
+                        a,
+                        b,
+                        quality: (q - cos_cone) / (1.0 - cos_cone),
+                    });
+                }
+            });
+            pairs.extend(best);
+        }
+        pairs
+    }
+}
+
+impl GraspGenerator for AntipodalGenerator {
+    fn name(&self) -> &str {
+        "antipodal"
+    }
+
+    fn generate(&self, req: &GraspRequest) -> Vec<GraspCandidate> {
+        let s = &self.settings;
+        let points = &req.cloud.points;
+        if points.is_empty() {
+            return Vec::new();
+        }
+        let grid = VoxelGrid::new(points, s.normal_radius);
+        let normals = estimate_normals(points, &grid, s.normal_radius, &req.viewpoint);
+        let masked: Vec<usize> = (0..points.len()).filter(|&i| req.mask.mask[i]).collect();
+        if masked.len() < s.min_points_between {
+            return Vec::new();
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(req.seed);
+        let pairs = self.pairs(points, &normals, &masked, &grid, &req.mask.mask, &mut rng);
+        let centroid = points.iter().fold(Vector3::zeros(), |acc, p| acc + p.coords) / points.len() as f64;
+        let search_radius = 0.25;
+        let cos_cone = (1.0 / (1.0 + s.friction.powi(2))).sqrt();
+        let mut out = Vec::new();
+        let down = -Vector3::z();
+        for pair in &pairs {
+            let (pa, pb) = (points[pair.a], points[pair.b]);
+            let center = nalgebra::center(&pa, &pb);
+            // Any closing direction inside both friction cones is antipodal; take the most level one
+            // (a horizontal closing axis keeps both fingers at one height and loads the pads evenly).
+            let line = (pb - pa).normalize();
+            let closing = [0.0, 0.25, 0.5, 0.75, 1.0]
+                .iter()
+                .map(|&t| {
+                    let flat = Vector3::new(line.x, line.y, 0.0);
+                    if flat.norm() < 1e-6 {
+                        line
+                    } else {
+                        (line * (1.0 - t) + flat.normalize() * t).normalize()
+                    }
+                })
+                .filter(|u| -normals[pair.a].dot(u) >= cos_cone && normals[pair.b].dot(u) >= cos_cone)
+                .last()
+                .unwrap_or(line);
+            let span = (pb - pa).norm();
+            let width = (span + 2.0 * s.clearance).min(self.gripper.max_width);
+            // Top-down where the closing axis allows it, else along the line of sight.
+            let mut base = down - closing * closing.dot(&down);
+            if base.norm() < 0.3 {
+                let view = (center - req.viewpoint).normalize();
+                base = view - closing * closing.dot(&view);
+            }
+            if base.norm() < 1e-6 {
+                continue;
+            }
+            let base = base.normalize();
+            let axis = Unit::new_normalize(closing);
+            // Nearby cloud points once per pair: everything the swept gripper could touch.
+            let mut near = Vec::new();
+            grid.for_each_within(points, &center, search_radius, |i| near.push(i));
+            for &angle in &s.approach_angles {
+                let approach = Rotation3::from_axis_angle(&axis, angle) * base;
+                if approach.z > 0.2 {
+                    continue; // from below the horizon: the arm would come through the table
+                }
+                let rotation: UnitQuaternion<f64> = rotation_from_zy(&approach, &closing);
+                for &depth in &s.depths {
+                    let tcp = center + approach * depth;
+                    let world_from_tcp = Iso::from_parts(nalgebra::Translation3::from(tcp.coords), rotation);
+                    if let Some((between, _)) = self.check(&world_from_tcp, width, points, &near, &req.mask.mask, req.table_height) {
+                        let fill = (between as f64 / 30.0).min(1.0);
+                        let vertical = approach.dot(&down);
+                        let off_center = (center.coords - centroid).norm();
+                        // A horizontal closing axis lets gravity load the pads tangentially and keeps both
+                        // fingers at one height: the canonical table-top pinch.
+                        let level = 1.0 - closing.z.abs();
+                        let score = pair.quality + 0.5 * fill + 0.6 * vertical + 0.6 * level - 2.0 * off_center;
+                        out.push(GraspCandidate {
+                            world_from_tcp,
+                            width,
+                            score,
+                            contacts: [pa, pb],
+                        });
+                    }
+                }
+            }
+        }
+        // Best first; ties broken by generation order, which is seeded, so the ranking is deterministic.
+        out.sort_by(|a, b| b.score.total_cmp(&a.score));
+        let mut kept: Vec<GraspCandidate> = Vec::new();
+        for c in out {
+            let duplicate = kept.iter().any(|k| {
+                let dp = (k.world_from_tcp.translation.vector - c.world_from_tcp.translation.vector).norm();
+                let dz = k.world_from_tcp.rotation * Vector3::z();
+                let cz = c.world_from_tcp.rotation * Vector3::z();
+                let dy = (k.world_from_tcp.rotation * Vector3::y()).dot(&(c.world_from_tcp.rotation * Vector3::y())).abs();
+                dp < 0.01 && dz.dot(&cz) > 0.94 && dy > 0.94
+            });
+            if !duplicate {
+                kept.push(c);
+                if kept.len() >= s.top_k {
+                    break;
+                }
+            }
+        }
+        kept
+    }
+}
+
+impl AntipodalGenerator {
+    /// Collision and content check of one grasp. Returns (part points between the pads, other points
+    /// between the pads) when the gripper, swept along the approach, touches neither cloud nor table.
+    fn check(&self, world_from_tcp: &Iso, width: f64, points: &[Point3<f64>], near: &[usize], mask: &[bool], table_height: f64) -> Option<(usize, usize)> {
+        let s = &self.settings;
+        let g = &self.gripper;
+        let tcp_from_world = world_from_tcp.inverse();
+        let swept_palm: Vec<_> = g.palm.iter().map(|b| b.swept_back(s.approach_distance)).collect();
+        let mut finger_boxes = Vec::new();
+        let mut pads = Vec::new();
+        for f in &g.fingers {
+            let shift = f.opening_direction * (width / 2.0);
+            finger_boxes.extend(f.boxes.iter().map(|b| b.shifted(shift).swept_back(s.approach_distance)));
+            pads.extend(f.pads.iter().map(|b| b.shifted(shift)));
+        }
+        // Table: every corner of every swept box above the table top.
+        for b in swept_palm.iter().chain(&finger_boxes) {
+            if b.corners().any(|c| (world_from_tcp * Point3::from(c)).z < table_height + s.table_clearance) {
+                return None;
+            }
+        }
+        // The closing region: between the pads' inner faces, over the pads' x/z extent.
+        let (mut zmin, mut zmax, mut xmin, mut xmax) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+        for p in &pads {
+            zmin = zmin.min(p.min.z);
+            zmax = zmax.max(p.max.z);
+            xmin = xmin.min(p.min.x);
+            xmax = xmax.max(p.max.x);
+        }
+        let half_gap = width / 2.0;
+        let mut between_part = 0;
+        let mut between_other = 0;
+        for &i in near {
+            let p = (tcp_from_world * points[i]).coords;
+            if swept_palm.iter().chain(&finger_boxes).any(|b| b.contains(&p, s.collision_margin)) {
+                return None;
+            }
+            if p.x >= xmin && p.x <= xmax && p.z >= zmin && p.z <= zmax && p.y.abs() < half_gap {
+                if mask[i] {
+                    between_part += 1;
+                } else {
+                    between_other += 1;
+                }
+            }
+        }
+        (between_part >= s.min_points_between && between_other <= 1).then_some((between_part, between_other))
+    }
+}

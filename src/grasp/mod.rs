@@ -1,0 +1,150 @@
+//! Grasp generators behind [`GraspGenerator`]. They see what the real robot sees — the observed cloud, the
+//! segmenter's mask, the camera position and the calibrated table height — and propose ranked grasps.
+
+mod antipodal;
+mod neighbors;
+
+use nalgebra::{Point3, Vector3};
+use serde::Serialize;
+
+pub use antipodal::{AntipodalGenerator, AntipodalSettings};
+pub use neighbors::{estimate_normals, VoxelGrid};
+
+use crate::math::Iso;
+use crate::robot::{JointKind, Robot};
+use crate::segment::PartMask;
+use crate::sensor::PointCloud;
+
+/// What a generator is given.
+pub struct GraspRequest<'a> {
+    pub cloud: &'a PointCloud,
+    pub mask: &'a PartMask,
+    /// Camera position (world), to orient normals towards the viewer.
+    pub viewpoint: Point3<f64>,
+    /// Table-top height (world z) — a calibrated quantity, like the camera extrinsics.
+    pub table_height: f64,
+    pub seed: u64,
+}
+
+/// A proposed grasp: TCP pose (z = approach direction, y = closing axis), the opening to pre-shape to, and
+/// a score (higher is better).
+#[derive(Debug, Clone, Serialize)]
+pub struct GraspCandidate {
+    #[serde(skip)]
+    pub world_from_tcp: Iso,
+    pub width: f64,
+    pub score: f64,
+    #[serde(skip)]
+    pub contacts: [Point3<f64>; 2],
+}
+
+pub trait GraspGenerator: Send + Sync {
+    fn name(&self) -> &str;
+    fn generate(&self, request: &GraspRequest) -> Vec<GraspCandidate>;
+}
+
+/// An axis-aligned box in the TCP frame.
+#[derive(Debug, Clone, Copy)]
+pub struct TcpBox {
+    pub min: Vector3<f64>,
+    pub max: Vector3<f64>,
+}
+
+impl TcpBox {
+    pub fn contains(&self, p: &Vector3<f64>, margin: f64) -> bool {
+        (0..3).all(|i| p[i] >= self.min[i] - margin && p[i] <= self.max[i] + margin)
+    }
+    pub fn shifted(&self, d: Vector3<f64>) -> Self {
+        TcpBox {
+            min: self.min + d,
+            max: self.max + d,
+        }
+    }
+    /// The box swept `distance` backwards along −z (the approach path from the pregrasp).
+    pub fn swept_back(&self, distance: f64) -> Self {
+        TcpBox {
+            min: self.min - Vector3::z() * distance,
+            max: self.max,
+        }
+    }
+    pub fn corners(&self) -> impl Iterator<Item = Vector3<f64>> + '_ {
+        (0..8).map(move |k| {
+            Vector3::new(
+                if k & 1 == 0 { self.min.x } else { self.max.x },
+                if k & 2 == 0 { self.min.y } else { self.max.y },
+                if k & 4 == 0 { self.min.z } else { self.max.z },
+            )
+        })
+    }
+}
+
+/// One finger: its boxes at zero opening and the direction it opens along (TCP frame).
+#[derive(Debug, Clone)]
+pub struct FingerModel {
+    pub boxes: Vec<TcpBox>,
+    pub pads: Vec<TcpBox>,
+    pub opening_direction: Vector3<f64>,
+}
+
+/// The parallel-jaw gripper as boxes in the TCP frame, derived from the robot's URDF collision shapes (so
+/// there is no second copy of the hand's geometry).
+#[derive(Debug, Clone)]
+pub struct GripperModel {
+    pub palm: Vec<TcpBox>,
+    pub fingers: Vec<FingerModel>,
+    pub max_width: f64,
+}
+
+impl GripperModel {
+    pub fn from_robot(robot: &Robot) -> Self {
+        let model = &robot.model;
+        let mut q = robot.home.clone();
+        for &d in &robot.finger_dofs {
+            q[d] = 0.0;
+        }
+        let poses = model.link_poses(&q);
+        let tcp_from_base = (poses[robot.tcp_link] * robot.tip_from_tcp).inverse();
+        // The rigid body carrying the TCP: walk up through fixed joints, then collect the whole group.
+        let mut root = robot.tcp_link;
+        while let Some(j) = model.parent_joint(root).filter(|j| j.kind == JointKind::Fixed) {
+            root = j.parent;
+        }
+        let palm_links = model.rigid_group(root);
+        let boxes_of = |link: usize, only: Option<&str>| -> Vec<TcpBox> {
+            model.links[link]
+                .collisions
+                .iter()
+                .filter(|c| only.is_none_or(|n| c.name == n))
+                .map(|c| {
+                    let pose = tcp_from_base * poses[link] * c.link_from_shape;
+                    let r = pose.rotation.to_rotation_matrix().matrix().abs();
+                    let half = r * c.half_extents();
+                    let center = pose.translation.vector;
+                    TcpBox {
+                        min: center - half,
+                        max: center + half,
+                    }
+                })
+                .collect()
+        };
+        let palm = palm_links.iter().flat_map(|&l| boxes_of(l, None)).collect();
+        let fingers = model
+            .joints
+            .iter()
+            .filter(|j| j.dof.is_some_and(|d| robot.finger_dofs.contains(&d)))
+            .map(|j| {
+                let frame = tcp_from_base * poses[j.parent] * j.parent_from_joint;
+                FingerModel {
+                    boxes: boxes_of(j.child, None),
+                    pads: boxes_of(j.child, Some(&robot.gripper.pad_collision)),
+                    opening_direction: frame.rotation * j.axis.into_inner(),
+                }
+            })
+            .collect();
+        GripperModel {
+            palm,
+            fingers,
+            max_width: robot.gripper.max_width,
+        }
+    }
+}

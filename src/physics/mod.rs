@@ -1,0 +1,102 @@
+//! Physics engines behind [`PhysicsEngine`]. The episode drives the robot only through joint targets and
+//! reads back joint positions, link and object poses and contacts: it never learns which engine runs.
+
+mod rapier;
+
+use nalgebra::{Point3, Vector3};
+use serde::{Deserialize, Serialize};
+
+pub use self::rapier::RapierEngine;
+use crate::error::Result;
+use crate::math::Iso;
+use crate::robot::Robot;
+use crate::scene::Scene;
+
+/// A contact between a robot link and an object part.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Contact {
+    pub robot_link: usize,
+    pub part: usize,
+    pub point: Point3<f64>,
+    /// Unit normal pointing from the robot into the object.
+    pub normal_into_object: Vector3<f64>,
+    /// Penetration depth (m, ≥ 0 when the shapes overlap).
+    pub depth: f64,
+    /// Normal impulse over the last step (N·s).
+    pub impulse: f64,
+}
+
+/// Solver and contact settings that change verdicts, in one place, with the reason for each value.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct PhysicsSettings {
+    /// Time step (s). 1/500 held every grasp variant measured in dependencies.md.
+    pub dt: f64,
+    /// Contact spring natural frequency (Hz) and damping ratio. rapier's default (30 Hz, 10) let a pad
+    /// sink ~25 mm into an object while a lift still "passed"; 300 Hz / 1.0 gave 0.1–0.4 mm penetration.
+    pub contact_natural_frequency: f64,
+    pub contact_damping_ratio: f64,
+    /// Solver iterations per step (rapier default 4; 8 made no measurable difference).
+    pub solver_iterations: usize,
+    /// Contact recycling freezes contact points (reported `dist` 0 while a pad was 15–25 mm inside), so
+    /// it stays off: we read contacts to score grasps.
+    pub contact_recycling: bool,
+    pub gravity: f64,
+}
+
+impl Default for PhysicsSettings {
+    fn default() -> Self {
+        PhysicsSettings {
+            dt: 1.0 / 500.0,
+            contact_natural_frequency: 300.0,
+            contact_damping_ratio: 1.0,
+            solver_iterations: 4,
+            contact_recycling: false,
+            gravity: 9.81,
+        }
+    }
+}
+
+/// Which engine runs an episode.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum EngineKind {
+    #[default]
+    Rapier,
+}
+
+impl EngineKind {
+    pub fn name(&self) -> &'static str {
+        match self {
+            EngineKind::Rapier => "rapier",
+        }
+    }
+
+    /// Compiles `scene` and `robot` (at full joint vector `q0`) for this engine.
+    pub fn build(&self, scene: &Scene, robot: &Robot, q0: &[f64], settings: &PhysicsSettings) -> Result<Box<dyn PhysicsEngine>> {
+        match self {
+            EngineKind::Rapier => Ok(Box::new(RapierEngine::new(scene, robot, q0, settings)?)),
+        }
+    }
+}
+
+/// A simulated world holding one robot, a table and one object.
+pub trait PhysicsEngine: Send {
+    fn name(&self) -> &'static str;
+    fn dt(&self) -> f64;
+    /// Simulated time since construction (s).
+    fn time(&self) -> f64;
+    /// Advances one step; fails if the state became non-finite.
+    fn step(&mut self) -> Result<()>;
+    /// Sets position (and velocity feed-forward) targets for the full robot joint vector.
+    fn set_joint_targets(&mut self, q: &[f64], qd: &[f64]);
+    /// The full robot joint vector.
+    fn joint_positions(&self) -> Vec<f64>;
+    /// world_from_link for every robot link.
+    fn link_poses(&self) -> Vec<Iso>;
+    fn object_pose(&self) -> Iso;
+    /// Object linear and angular velocity (world frame).
+    fn object_velocity(&self) -> (Vector3<f64>, Vector3<f64>);
+    /// Current robot–object contacts (points within 1 mm or penetrating).
+    fn robot_object_contacts(&self) -> Vec<Contact>;
+}

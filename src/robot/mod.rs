@@ -1,0 +1,490 @@
+//! Robots: the kinematic tree read from URDF, its configuration (`robot.toml`), forward kinematics, the
+//! arm's serial chain and inverse kinematics behind the [`InverseKinematics`] trait.
+
+mod ik;
+mod urdf;
+
+use std::path::{Path, PathBuf};
+
+use nalgebra::{Matrix3, Matrix6xX, Point3, Unit, Vector3};
+use serde::Deserialize;
+
+pub use ik::{DlsIk, InverseKinematics};
+
+use crate::error::{Error, Result};
+use crate::math::{Iso, PoseSpec};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum JointKind {
+    Fixed,
+    Revolute,
+    Prismatic,
+}
+
+#[derive(Debug, Clone, Copy)]
+pub struct Mimic {
+    pub joint: usize,
+    pub multiplier: f64,
+    pub offset: f64,
+}
+
+#[derive(Debug, Clone)]
+pub struct Joint {
+    pub name: String,
+    pub kind: JointKind,
+    pub parent: usize,
+    pub child: usize,
+    /// The joint frame at zero displacement, in the parent link's frame (the URDF `<origin>`).
+    pub parent_from_joint: Iso,
+    pub axis: Unit<Vector3<f64>>,
+    pub lower: f64,
+    pub upper: f64,
+    /// Effort limit: N·m (revolute) or N (prismatic).
+    pub effort: f64,
+    pub velocity: f64,
+    /// Index into the robot's joint-position vector, for movable joints.
+    pub dof: Option<usize>,
+    pub mimic: Option<Mimic>,
+}
+
+impl Joint {
+    /// parent_from_child for displacement `q`.
+    pub fn parent_from_child(&self, q: f64) -> Iso {
+        match self.kind {
+            JointKind::Fixed => self.parent_from_joint,
+            JointKind::Revolute => {
+                self.parent_from_joint
+                    * Iso::rotation(self.axis.into_inner() * q)
+            }
+            JointKind::Prismatic => {
+                self.parent_from_joint * Iso::translation(self.axis.x * q, self.axis.y * q, self.axis.z * q)
+            }
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct Inertial {
+    pub mass: f64,
+    /// Centre of mass in the link frame.
+    pub com: Vector3<f64>,
+    /// Inertia about the COM, in the link frame's axes.
+    pub inertia: Matrix3<f64>,
+}
+
+#[derive(Debug, Clone)]
+pub enum CollisionGeometry {
+    Box { half_extents: Vector3<f64> },
+    /// Axis along the shape frame's z (URDF convention).
+    Cylinder { radius: f64, half_length: f64 },
+    /// Axis along z; `half_length` is half the cylindrical part.
+    Capsule { radius: f64, half_length: f64 },
+    Sphere { radius: f64 },
+}
+
+#[derive(Debug, Clone)]
+pub struct CollisionShape {
+    pub name: String,
+    pub link_from_shape: Iso,
+    pub geometry: CollisionGeometry,
+}
+
+impl CollisionShape {
+    /// The parry shape, posed in the shape frame (parry cylinders and capsules run along y, so they are
+    /// returned together with the rotation that turns them onto z).
+    pub fn to_parry(&self) -> (parry3d::shape::SharedShape, Iso) {
+        use parry3d::shape::SharedShape;
+        let y_to_z = Iso::rotation(Vector3::x() * std::f64::consts::FRAC_PI_2);
+        match &self.geometry {
+            CollisionGeometry::Box { half_extents: h } => {
+                (SharedShape::cuboid(h.x as f32, h.y as f32, h.z as f32), Iso::identity())
+            }
+            CollisionGeometry::Cylinder { radius, half_length } => {
+                (SharedShape::cylinder(*half_length as f32, *radius as f32), y_to_z)
+            }
+            CollisionGeometry::Capsule { radius, half_length } => {
+                (SharedShape::capsule_z(*half_length as f32, *radius as f32), Iso::identity())
+            }
+            CollisionGeometry::Sphere { radius } => (SharedShape::ball(*radius as f32), Iso::identity()),
+        }
+    }
+
+    /// Half extents of the shape's bounding box in the shape frame.
+    pub fn half_extents(&self) -> Vector3<f64> {
+        match &self.geometry {
+            CollisionGeometry::Box { half_extents } => *half_extents,
+            CollisionGeometry::Cylinder { radius, half_length } => Vector3::new(*radius, *radius, *half_length),
+            CollisionGeometry::Capsule { radius, half_length } => {
+                Vector3::new(*radius, *radius, half_length + radius)
+            }
+            CollisionGeometry::Sphere { radius } => Vector3::repeat(*radius),
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct Link {
+    pub name: String,
+    pub inertial: Option<Inertial>,
+    pub collisions: Vec<CollisionShape>,
+}
+
+/// A robot's kinematic tree. Links are in topological order (link 0 is the root); `joints[k]` has
+/// `child > parent`, and joints are ordered by child.
+#[derive(Debug, Clone)]
+pub struct RobotModel {
+    pub name: String,
+    pub links: Vec<Link>,
+    pub joints: Vec<Joint>,
+    /// Number of movable joints (the length of a full joint-position vector).
+    pub dof_count: usize,
+}
+
+impl RobotModel {
+    pub fn from_urdf(path: &Path) -> Result<Self> {
+        urdf::load(path)
+    }
+
+    pub fn link_index(&self, name: &str) -> Option<usize> {
+        self.links.iter().position(|l| l.name == name)
+    }
+
+    pub fn joint_index(&self, name: &str) -> Option<usize> {
+        self.joints.iter().position(|j| j.name == name)
+    }
+
+    /// The joint whose child is `link`, if any.
+    pub fn parent_joint(&self, link: usize) -> Option<&Joint> {
+        self.joints.iter().find(|j| j.child == link)
+    }
+
+    /// base_from_link for every link, for a full joint-position vector `q` (length `dof_count`).
+    pub fn link_poses(&self, q: &[f64]) -> Vec<Iso> {
+        let mut poses = vec![Iso::identity(); self.links.len()];
+        for j in &self.joints {
+            let v = self.joint_value(j, q);
+            poses[j.child] = poses[j.parent] * j.parent_from_child(v);
+        }
+        poses
+    }
+
+    /// The displacement of joint `j` under `q`, honouring mimic joints.
+    pub fn joint_value(&self, j: &Joint, q: &[f64]) -> f64 {
+        if let Some(m) = j.mimic {
+            let leader = &self.joints[m.joint];
+            return m.multiplier * self.joint_value(leader, q) + m.offset;
+        }
+        j.dof.map(|d| q[d]).unwrap_or(0.0)
+    }
+
+    /// Links from the root to `tip` (inclusive), as joint indices along the path.
+    pub fn path_to(&self, tip: usize) -> Vec<usize> {
+        let mut path = Vec::new();
+        let mut link = tip;
+        while let Some(k) = self.joints.iter().position(|j| j.child == link) {
+            path.push(k);
+            link = self.joints[k].parent;
+        }
+        path.reverse();
+        path
+    }
+
+    /// The set of links rigidly attached to `link` through fixed joints, `link` first.
+    pub fn rigid_group(&self, link: usize) -> Vec<usize> {
+        let mut group = vec![link];
+        let mut k = 0;
+        while k < group.len() {
+            let l = group[k];
+            for j in &self.joints {
+                if j.parent == l && j.kind == JointKind::Fixed {
+                    group.push(j.child);
+                }
+            }
+            k += 1;
+        }
+        group
+    }
+}
+
+/// A serial chain from the robot base to a tool frame: the part of the tree that IK moves.
+#[derive(Debug, Clone)]
+pub struct SerialChain {
+    /// Joint indices along the path from the root to the tip link.
+    pub path: Vec<usize>,
+    /// For each movable joint on the path, its index in the full joint vector.
+    pub dofs: Vec<usize>,
+    pub tip_from_tool: Iso,
+    pub lower: Vec<f64>,
+    pub upper: Vec<f64>,
+}
+
+impl SerialChain {
+    pub fn new(model: &RobotModel, tip_link: usize, tip_from_tool: Iso) -> Self {
+        let path = model.path_to(tip_link);
+        let dofs: Vec<usize> = path.iter().filter_map(|&k| model.joints[k].dof).collect();
+        let (lower, upper) = path
+            .iter()
+            .filter(|&&k| model.joints[k].dof.is_some())
+            .map(|&k| (model.joints[k].lower, model.joints[k].upper))
+            .unzip();
+        SerialChain {
+            path,
+            dofs,
+            tip_from_tool,
+            lower,
+            upper,
+        }
+    }
+
+    pub fn ndof(&self) -> usize {
+        self.dofs.len()
+    }
+
+    /// base_from_tool for chain joint values `q` (length `ndof`).
+    pub fn forward(&self, model: &RobotModel, q: &[f64]) -> Iso {
+        let mut pose = Iso::identity();
+        let mut i = 0;
+        for &k in &self.path {
+            let j = &model.joints[k];
+            let v = if j.dof.is_some() {
+                i += 1;
+                q[i - 1]
+            } else {
+                0.0
+            };
+            pose *= j.parent_from_child(v);
+        }
+        pose * self.tip_from_tool
+    }
+
+    /// base_from_tool and the geometric Jacobian (rows: linear then angular velocity, base frame).
+    pub fn forward_with_jacobian(&self, model: &RobotModel, q: &[f64]) -> (Iso, Matrix6xX<f64>) {
+        let mut pose = Iso::identity();
+        let mut axes: Vec<(Point3<f64>, Vector3<f64>, JointKind)> = Vec::with_capacity(self.ndof());
+        let mut i = 0;
+        for &k in &self.path {
+            let j = &model.joints[k];
+            let v = if j.dof.is_some() {
+                let frame = pose * j.parent_from_joint;
+                axes.push((
+                    Point3::from(frame.translation.vector),
+                    frame.rotation * j.axis.into_inner(),
+                    j.kind,
+                ));
+                i += 1;
+                q[i - 1]
+            } else {
+                0.0
+            };
+            pose *= j.parent_from_child(v);
+        }
+        let tool = pose * self.tip_from_tool;
+        let p = Point3::from(tool.translation.vector);
+        let mut jac = Matrix6xX::zeros(self.ndof());
+        for (c, (o, z, kind)) in axes.iter().enumerate() {
+            let (lin, ang) = match kind {
+                JointKind::Revolute => (z.cross(&(p - o)), *z),
+                _ => (*z, Vector3::zeros()),
+            };
+            jac.fixed_view_mut::<3, 1>(0, c).copy_from(&lin);
+            jac.fixed_view_mut::<3, 1>(3, c).copy_from(&ang);
+        }
+        (tool, jac)
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// robot.toml
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RobotFile {
+    name: String,
+    urdf: PathBuf,
+    arm_joints: Vec<String>,
+    tcp: FrameSpec,
+    camera: CameraMountSpec,
+    home: Vec<f64>,
+    gripper: GripperSpec,
+    control: ControlSpec,
+    observe: ObserveSpec,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FrameSpec {
+    link: String,
+    #[serde(flatten)]
+    pose: PoseSpec,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CameraMountSpec {
+    /// The link whose frame is the depth camera's optical frame (z forward, x right, y down).
+    frame: String,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GripperSpec {
+    /// The finger joints (prismatic), each moving its pad `width / 2` from the centre plane.
+    pub joints: Vec<String>,
+    pub max_width: f64,
+    /// Continuous grasp force per finger (N).
+    pub max_force: f64,
+    /// Collision shapes (by URDF `<collision name>`) that are the finger pads.
+    pub pad_collision: String,
+}
+
+/// Joint-space controller gains. The same gains drive every arm joint; each joint's effort limit
+/// comes from its URDF `<limit effort>`.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControlSpec {
+    pub arm_stiffness: f64,
+    pub arm_damping: f64,
+    pub finger_stiffness: f64,
+    pub finger_damping: f64,
+    /// Reflected drive inertia per joint: kg·m² for arm joints, kg for fingers (MuJoCo's `armature`).
+    pub arm_armature: f64,
+    pub finger_armature: f64,
+    /// Peak joint speed of planned moves (rad/s).
+    pub max_joint_speed: f64,
+    /// Speed of straight-line tool moves (m/s).
+    pub tool_speed: f64,
+}
+
+/// Where the robot looks from before grasping: the camera is placed `distance` from `target`
+/// (in the base frame), tilted `tilt` radians from straight down towards +x of the base.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObserveSpec {
+    pub target: [f64; 3],
+    pub distance: f64,
+    pub tilt: f64,
+}
+
+/// A robot ready to simulate: model, the arm chain to the TCP, camera mount and controller settings.
+#[derive(Debug, Clone)]
+pub struct Robot {
+    pub name: String,
+    pub dir: PathBuf,
+    pub model: RobotModel,
+    pub arm: SerialChain,
+    /// Full joint vector at the start of an episode.
+    pub home: Vec<f64>,
+    pub camera_link: usize,
+    pub tcp_link: usize,
+    pub tip_from_tcp: Iso,
+    pub gripper: GripperSpec,
+    pub finger_dofs: Vec<usize>,
+    pub control: ControlSpec,
+    pub observe: ObserveSpec,
+    /// world_from_base, set by the scene that mounts the robot.
+    pub world_from_base: Iso,
+}
+
+impl Robot {
+    /// Loads `<dir>/robot.toml` and the URDF it names.
+    pub fn load(dir: &Path) -> Result<Self> {
+        let path = dir.join("robot.toml");
+        let file: RobotFile = crate::error::read_toml(&path)?;
+        let model = RobotModel::from_urdf(&dir.join(&file.urdf))?;
+        let link = |field: &str, name: &str| {
+            model
+                .link_index(name)
+                .ok_or_else(|| Error::invalid(&path, field, format!("a link of the URDF, not `{name}`")))
+        };
+        let tcp_link = link("tcp.link", &file.tcp.link)?;
+        let camera_link = link("camera.frame", &file.camera.frame)?;
+        let arm = SerialChain::new(&model, tcp_link, file.tcp.pose.to_iso());
+        let chain_names: Vec<&str> = arm.path.iter().filter(|&&k| model.joints[k].dof.is_some()).map(|&k| model.joints[k].name.as_str()).collect();
+        if chain_names != file.arm_joints.iter().map(String::as_str).collect::<Vec<_>>() {
+            return Err(Error::invalid(
+                &path,
+                "arm_joints",
+                format!("the movable joints from the root to the TCP link, in order: {chain_names:?}"),
+            ));
+        }
+        if file.home.len() != arm.ndof() {
+            return Err(Error::invalid(&path, "home", format!("{} arm joint positions", arm.ndof())));
+        }
+        let mut finger_dofs = Vec::new();
+        for name in &file.gripper.joints {
+            let j = model
+                .joint_index(name)
+                .map(|k| &model.joints[k])
+                .filter(|j| j.kind == JointKind::Prismatic)
+                .ok_or_else(|| Error::invalid(&path, "gripper.joints", format!("prismatic joints of the URDF, not `{name}`")))?;
+            finger_dofs.push(j.dof.expect("prismatic joints are movable"));
+        }
+        if !(file.gripper.max_width > 0.0 && file.gripper.max_force > 0.0) {
+            return Err(Error::invalid(&path, "gripper", "positive max_width and max_force"));
+        }
+        let mut home = vec![0.0; model.dof_count];
+        for (i, &d) in arm.dofs.iter().enumerate() {
+            let (lo, hi) = (arm.lower[i], arm.upper[i]);
+            if !(lo..=hi).contains(&file.home[i]) {
+                return Err(Error::invalid(&path, format!("home[{i}]"), format!("within the joint limits [{lo}, {hi}]")));
+            }
+            home[d] = file.home[i];
+        }
+        for &d in &finger_dofs {
+            home[d] = file.gripper.max_width / 2.0;
+        }
+        Ok(Robot {
+            name: file.name,
+            dir: dir.to_path_buf(),
+            arm,
+            home,
+            camera_link,
+            tcp_link,
+            tip_from_tcp: file.tcp.pose.to_iso(),
+            gripper: file.gripper,
+            finger_dofs,
+            control: file.control,
+            observe: file.observe,
+            model,
+            world_from_base: Iso::identity(),
+        })
+    }
+
+    /// Arm joint values out of a full joint vector.
+    pub fn arm_q(&self, q: &[f64]) -> Vec<f64> {
+        self.arm.dofs.iter().map(|&d| q[d]).collect()
+    }
+
+    /// A full joint vector with the arm set to `arm_q` and fingers at `width`.
+    pub fn full_q(&self, arm_q: &[f64], width: f64) -> Vec<f64> {
+        let mut q = vec![0.0; self.model.dof_count];
+        for (i, &d) in self.arm.dofs.iter().enumerate() {
+            q[d] = arm_q[i];
+        }
+        for &d in &self.finger_dofs {
+            q[d] = width / 2.0;
+        }
+        q
+    }
+
+    /// world_from_tcp for arm joint values.
+    pub fn world_from_tcp(&self, arm_q: &[f64]) -> Iso {
+        self.world_from_base * self.arm.forward(&self.model, arm_q)
+    }
+
+    /// world_from_link for every link.
+    pub fn world_link_poses(&self, q: &[f64]) -> Vec<Iso> {
+        self.model
+            .link_poses(q)
+            .into_iter()
+            .map(|p| self.world_from_base * p)
+            .collect()
+    }
+
+    /// tcp_from_camera: constant, since the camera rides on the hand.
+    pub fn tcp_from_camera(&self) -> Iso {
+        let poses = self.model.link_poses(&self.home);
+        let base_from_tcp = poses[self.tcp_link] * self.tip_from_tcp;
+        base_from_tcp.inverse() * poses[self.camera_link]
+    }
+}

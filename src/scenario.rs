@@ -1,0 +1,214 @@
+//! Scenarios: a TOML file naming objects × prompt forms × robots × seeded placements, expanded into
+//! [`EpisodeSpec`]s, and the runner that executes them in parallel while appending each finished episode
+//! to `episodes.jsonl` (flushed line by line, so an interrupted run loses no finished episode).
+
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use xxhash_rust::xxh3::xxh3_64;
+
+use crate::episode::{run_episode, EpisodeRecord, EpisodeSettings, EpisodeSpec, RobotRig};
+use crate::error::{Error, Result};
+use crate::physics::EngineKind;
+use crate::robot::Robot;
+use crate::scene::{Layout, ObjectSpec};
+use crate::segment::{resolve_part, PromptForm, SegmenterKind};
+use crate::sensor::SensorKind;
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectEntry {
+    /// File stem under the objects directory.
+    pub name: String,
+    /// The target part (a part name or synonym of the object).
+    pub part: String,
+}
+
+fn default_layout() -> PathBuf {
+    PathBuf::from("../scenes/tabletop.toml")
+}
+fn default_objects_dir() -> PathBuf {
+    PathBuf::from("../scenes/objects")
+}
+fn default_robots_dir() -> PathBuf {
+    PathBuf::from("../robots")
+}
+fn default_forms() -> Vec<PromptForm> {
+    vec![PromptForm::Part, PromptForm::PartOfObject]
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+struct ScenarioFile {
+    name: String,
+    #[serde(default)]
+    description: String,
+    seed: u64,
+    /// Paths are relative to the scenario file.
+    #[serde(default = "default_layout")]
+    layout: PathBuf,
+    #[serde(default = "default_objects_dir")]
+    objects_dir: PathBuf,
+    #[serde(default = "default_robots_dir")]
+    robots_dir: PathBuf,
+    robots: Vec<String>,
+    #[serde(default)]
+    segmenter: SegmenterKind,
+    #[serde(default)]
+    engine: EngineKind,
+    #[serde(default)]
+    sensor: SensorKind,
+    #[serde(default = "default_forms")]
+    prompt_forms: Vec<PromptForm>,
+    /// Seeded placements per object.
+    placements: usize,
+    objects: Vec<ObjectEntry>,
+    #[serde(default)]
+    settings: EpisodeSettings,
+}
+
+/// A loaded, validated scenario with its assets.
+pub struct Scenario {
+    pub name: String,
+    pub description: String,
+    pub path: PathBuf,
+    pub seed: u64,
+    pub layout: Layout,
+    pub objects: BTreeMap<String, ObjectSpec>,
+    pub rigs: BTreeMap<String, RobotRig>,
+    pub settings: EpisodeSettings,
+    pub specs: Vec<EpisodeSpec>,
+    /// xxh3 of the scenario file's bytes.
+    pub file_hash: u64,
+}
+
+/// Stable 64-bit seed from a tuple of fields (xxh3 of their bytes, `\0`-separated).
+pub fn derive_seed(parts: &[&str]) -> u64 {
+    xxh3_64(parts.join("\0").as_bytes())
+}
+
+impl Scenario {
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = crate::error::read_text(path)?;
+        let file: ScenarioFile = toml::from_str(&text).map_err(|e| Error::Toml {
+            path: path.to_path_buf(),
+            message: e.to_string().trim_end().to_string(),
+        })?;
+        let dir = path.parent().unwrap_or(Path::new("."));
+        if file.robots.is_empty() {
+            return Err(Error::invalid(path, "robots", "at least one robot (a folder under robots_dir)"));
+        }
+        if file.placements == 0 {
+            return Err(Error::invalid(path, "placements", "a positive number of seeded placements"));
+        }
+        if file.prompt_forms.is_empty() {
+            return Err(Error::invalid(path, "prompt_forms", "at least one of \"{part}\", \"{part} of a {object}\""));
+        }
+        if file.objects.is_empty() {
+            return Err(Error::invalid(path, "objects", "at least one [[objects]] entry"));
+        }
+        let layout = Layout::load(&dir.join(&file.layout))?;
+        let mut objects = BTreeMap::new();
+        for (i, entry) in file.objects.iter().enumerate() {
+            let object_path = dir.join(&file.objects_dir).join(format!("{}.toml", entry.name));
+            if !object_path.exists() {
+                return Err(Error::invalid(path, format!("objects[{i}].name"), format!("an object file; {} does not exist", object_path.display())));
+            }
+            let object = ObjectSpec::load(&object_path)?;
+            if resolve_part(&object, &entry.part).is_none() {
+                return Err(Error::invalid(
+                    path,
+                    format!("objects[{i}].part"),
+                    format!("a part of {} ({}), not `{}`", entry.name, object.parts.iter().map(|p| p.name.as_str()).collect::<Vec<_>>().join(", "), entry.part),
+                ));
+            }
+            objects.insert(entry.name.clone(), object);
+        }
+        let mut rigs = BTreeMap::new();
+        for (i, name) in file.robots.iter().enumerate() {
+            let robot_dir = dir.join(&file.robots_dir).join(name);
+            if !robot_dir.join("robot.toml").exists() {
+                return Err(Error::invalid(path, format!("robots[{i}]"), format!("a robot folder with robot.toml; {} has none", robot_dir.display())));
+            }
+            rigs.insert(name.clone(), RobotRig::new(Robot::load(&robot_dir)?, &layout)?);
+        }
+        let mut specs = Vec::new();
+        let seed = file.seed.to_string();
+        for entry in &file.objects {
+            let object = &objects[&entry.name];
+            for robot in &file.robots {
+                for form in &file.prompt_forms {
+                    for placement in 0..file.placements {
+                        let p = placement.to_string();
+                        let placement_seed = derive_seed(&[&seed, &entry.name, &p]);
+                        let episode_seed = derive_seed(&[&seed, &entry.name, robot, &p, form.label()]);
+                        specs.push(EpisodeSpec {
+                            episode_id: format!("{}-{}-{}-{}-p{}", entry.name, entry.part.replace(' ', "_"), robot, form.label(), placement),
+                            scenario: file.name.clone(),
+                            object: entry.name.clone(),
+                            part: entry.part.clone(),
+                            prompt: form.render(&entry.part, &object.name.replace('_', " ")),
+                            prompt_form: *form,
+                            robot: robot.clone(),
+                            engine: file.engine,
+                            segmenter: file.segmenter,
+                            sensor: file.sensor,
+                            placement,
+                            placement_seed,
+                            seed: episode_seed,
+                        });
+                    }
+                }
+            }
+        }
+        Ok(Scenario {
+            name: file.name,
+            description: file.description,
+            path: path.to_path_buf(),
+            seed: file.seed,
+            layout,
+            objects,
+            rigs,
+            settings: file.settings,
+            specs,
+            file_hash: xxh3_64(text.as_bytes()),
+        })
+    }
+
+    pub fn run_one(&self, spec: &EpisodeSpec) -> EpisodeRecord {
+        run_episode(spec, &self.rigs[&spec.robot], &self.layout, &self.objects[&spec.object], &self.settings)
+    }
+
+    /// Runs every episode (in parallel on the current rayon pool), appending each finished record to
+    /// `episodes` as one flushed JSON line. `on_done` is called after each episode (progress display).
+    /// Returns the records in scenario order.
+    pub fn run(&self, episodes: &Path, on_done: impl Fn(&EpisodeRecord) + Sync) -> Result<Vec<EpisodeRecord>> {
+        // A run directory holds one run: never append to someone else's episodes.
+        let file = std::fs::OpenOptions::new()
+            .create_new(true)
+            .write(true)
+            .open(episodes)
+            .map_err(|source| Error::Write { path: episodes.to_path_buf(), source })?;
+        let writer = Mutex::new(std::io::BufWriter::new(file));
+        let records: Vec<Result<EpisodeRecord>> = self
+            .specs
+            .par_iter()
+            .map(|spec| {
+                let rec = self.run_one(spec);
+                let line = serde_json::to_string(&rec).expect("records serialize");
+                let mut w = writer.lock().unwrap_or_else(|p| p.into_inner());
+                writeln!(w, "{line}")
+                    .and_then(|_| w.flush())
+                    .map_err(|source| Error::Write { path: episodes.to_path_buf(), source })?;
+                drop(w);
+                on_done(&rec);
+                Ok(rec)
+            })
+            .collect();
+        records.into_iter().collect()
+    }
+}

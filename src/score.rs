@@ -1,0 +1,201 @@
+//! Scoring one episode: segmentation IoU on the observed points, whether the object was lifted and held,
+//! and whether every robot–object contact during the hold lay on the intended part with contacts on both
+//! fingers (a lift on the wrong part, or a touch that only looks like a grasp, is not a success).
+
+use serde::{Deserialize, Serialize};
+
+use crate::physics::Contact;
+use crate::segment::PartMask;
+use crate::sensor::GroundTruth;
+
+/// Why an episode failed (shared by all robots).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FailureReason {
+    /// The segmenter's mask (or the view) holds too few points of any part to grasp.
+    NoPartPoints,
+    /// The segmenter errored (bad prompt, backend down, garbage output).
+    SegmenterFault,
+    /// The grasp generator proposed nothing collision-free on the mask.
+    NoGrasp,
+    /// No candidate had an IK solution for pregrasp, approach and lift.
+    Unreachable,
+    /// Every reachable candidate would hit the table, or the approach knocked the object away.
+    Collision,
+    /// The object was not lifted, or fell during the hold.
+    Slipped,
+    /// Lifted, but some contact lay off the target part.
+    WrongPart,
+    /// The simulation produced non-finite or physically implausible state.
+    SimFault,
+}
+
+impl FailureReason {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            FailureReason::NoPartPoints => "no_part_points",
+            FailureReason::SegmenterFault => "segmenter_fault",
+            FailureReason::NoGrasp => "no_grasp",
+            FailureReason::Unreachable => "unreachable",
+            FailureReason::Collision => "collision",
+            FailureReason::Slipped => "slipped",
+            FailureReason::WrongPart => "wrong_part",
+            FailureReason::SimFault => "sim_fault",
+        }
+    }
+}
+
+/// Intersection over union of the predicted and the true part on the observed points. `None` when both
+/// are empty (nothing to judge).
+pub fn segmentation_iou(mask: &PartMask, truth: &GroundTruth, target_part: usize) -> Option<f64> {
+    let mut inter = 0usize;
+    let mut union = 0usize;
+    for (m, t) in mask.mask.iter().zip(&truth.part_of_point) {
+        let t = *t == Some(target_part as u16);
+        inter += (*m && t) as usize;
+        union += (*m || t) as usize;
+    }
+    (union > 0).then(|| inter as f64 / union as f64)
+}
+
+/// Thresholds of the physical verdict.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct ScoreSettings {
+    /// The object must rise at least this much (m) and still be that high at the end of the hold.
+    pub min_rise: f64,
+    /// Largest displacement of the object relative to the TCP during the hold that still counts as held (m).
+    pub max_hold_slip: f64,
+    /// Object displacement before the fingers close beyond which the approach knocked it (m).
+    pub max_approach_push: f64,
+}
+
+impl Default for ScoreSettings {
+    fn default() -> Self {
+        ScoreSettings {
+            min_rise: 0.10,
+            max_hold_slip: 0.02,
+            max_approach_push: 0.02,
+        }
+    }
+}
+
+/// What physics showed during execution.
+#[derive(Debug, Clone, Default)]
+pub struct ExecutionTrace {
+    /// Object rise at the end of the hold (m).
+    pub rise_end: f64,
+    /// Largest object displacement in the TCP frame over the hold (m).
+    pub hold_slip: f64,
+    /// Object displacement between capture and closing the fingers (m).
+    pub approach_push: f64,
+    /// Every robot–object contact sampled during the hold.
+    pub hold_contacts: Vec<Contact>,
+    /// Deepest robot–object penetration seen (m).
+    pub max_penetration: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct Verdict {
+    pub lifted: bool,
+    pub on_part: bool,
+    pub failure: Option<FailureReason>,
+}
+
+/// The physical verdict. `finger_links` are the links whose contacts count as finger contacts; each of
+/// the first two must touch the target part for a grasp to count as opposing.
+pub fn judge(trace: &ExecutionTrace, target_part: usize, finger_links: &[usize], settings: &ScoreSettings) -> Verdict {
+    let lifted = trace.rise_end >= settings.min_rise && trace.hold_slip <= settings.max_hold_slip;
+    let off_part = trace.hold_contacts.iter().any(|c| c.part != target_part);
+    let fingers_on_part = finger_links
+        .iter()
+        .filter(|&&l| trace.hold_contacts.iter().any(|c| c.robot_link == l && c.part == target_part))
+        .count();
+    let on_part = !trace.hold_contacts.is_empty() && !off_part && fingers_on_part >= 2.min(finger_links.len());
+    let failure = if !lifted {
+        if trace.approach_push > settings.max_approach_push {
+            Some(FailureReason::Collision)
+        } else {
+            Some(FailureReason::Slipped)
+        }
+    } else if off_part {
+        Some(FailureReason::WrongPart)
+    } else if !on_part {
+        // Held without opposing finger contacts on the part (e.g. wedged against the palm).
+        Some(FailureReason::Slipped)
+    } else {
+        None
+    };
+    Verdict { lifted, on_part, failure }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Point3, Vector3};
+
+    fn contact(link: usize, part: usize) -> Contact {
+        Contact {
+            robot_link: link,
+            part,
+            point: Point3::origin(),
+            normal_into_object: Vector3::x(),
+            depth: 0.0,
+            impulse: 0.01,
+        }
+    }
+
+    #[test]
+    fn lift_with_both_fingers_on_part_succeeds() {
+        let t = ExecutionTrace {
+            rise_end: 0.15,
+            hold_contacts: vec![contact(10, 1), contact(11, 1)],
+            ..Default::default()
+        };
+        let v = judge(&t, 1, &[10, 11], &ScoreSettings::default());
+        assert_eq!(v, Verdict { lifted: true, on_part: true, failure: None });
+    }
+
+    #[test]
+    fn one_finger_off_part_is_wrong_part() {
+        let t = ExecutionTrace {
+            rise_end: 0.15,
+            hold_contacts: vec![contact(10, 1), contact(11, 0)],
+            ..Default::default()
+        };
+        assert_eq!(judge(&t, 1, &[10, 11], &ScoreSettings::default()).failure, Some(FailureReason::WrongPart));
+    }
+
+    #[test]
+    fn touching_with_one_finger_is_not_a_grasp() {
+        // ManiSkill #1120: "is_grasping" on mere touch. One finger on the part is not a grasp.
+        let t = ExecutionTrace {
+            rise_end: 0.15,
+            hold_contacts: vec![contact(10, 1)],
+            ..Default::default()
+        };
+        let v = judge(&t, 1, &[10, 11], &ScoreSettings::default());
+        assert!(!v.on_part);
+        assert!(v.failure.is_some());
+    }
+
+    #[test]
+    fn object_left_on_table_slipped_or_knocked() {
+        let t = ExecutionTrace::default();
+        assert_eq!(judge(&t, 0, &[1, 2], &ScoreSettings::default()).failure, Some(FailureReason::Slipped));
+        let t = ExecutionTrace {
+            approach_push: 0.05,
+            ..Default::default()
+        };
+        assert_eq!(judge(&t, 0, &[1, 2], &ScoreSettings::default()).failure, Some(FailureReason::Collision));
+    }
+
+    #[test]
+    fn iou_counts_observed_points() {
+        let mask = PartMask { mask: vec![true, true, false, false] };
+        let truth = GroundTruth { part_of_point: vec![Some(1), None, Some(1), Some(0)] };
+        assert_eq!(segmentation_iou(&mask, &truth, 1), Some(1.0 / 3.0));
+        let none = PartMask { mask: vec![false; 4] };
+        assert_eq!(segmentation_iou(&none, &truth, 5), None);
+    }
+}

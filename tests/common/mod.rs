@@ -1,0 +1,34 @@
+//! Shared helpers for integration tests.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+
+use partgrasp::episode::RobotRig;
+use partgrasp::robot::Robot;
+use partgrasp::scene::{Layout, ObjectSpec};
+
+pub fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+pub fn layout() -> Layout {
+    Layout::load(&root().join("scenes/tabletop.toml")).expect("layout loads")
+}
+
+pub fn object(name: &str) -> ObjectSpec {
+    ObjectSpec::load(&root().join("scenes/objects").join(format!("{name}.toml"))).expect("object loads")
+}
+
+pub fn panda_rig(layout: &Layout) -> RobotRig {
+    RobotRig::new(Robot::load(&root().join("robots/franka_panda")).expect("panda loads"), layout).expect("rig")
+}
+
+/// Writes `text` to `dir/name` and returns the path.
+pub fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    if let Some(parent) = p.parent() {
+        std::fs::create_dir_all(parent).unwrap();
+    }
+    std::fs::write(&p, text).unwrap();
+    p
+}
