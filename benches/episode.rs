@@ -1,1 +1,84 @@
-fn main(){}
+//! Benchmarks of the hot paths: one full episode (with its per-stage breakdown printed), the depth render
+//! and the grasp generator.
+//!
+//! Run: `cargo bench --bench episode`
+
+use std::path::Path;
+use std::time::Duration;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use nalgebra::Point3;
+use partgrasp::grasp::{AntipodalGenerator, GraspGenerator, GraspRequest};
+use partgrasp::scenario::Scenario;
+use partgrasp::scene::Scene;
+use partgrasp::segment::{OracleSegmenter, PartSegmenter, Prompt};
+use partgrasp::sensor::{back_project, DepthSensor, IdealDepthCamera, SceneGeometry};
+
+fn scenario() -> Scenario {
+    Scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/smoke.toml")).expect("smoke scenario")
+}
+
+fn stage_breakdown(s: &Scenario) {
+    let fields = ["settle_ms", "capture_ms", "segment_ms", "grasp_ms", "plan_ms", "execute_ms", "total_ms"];
+    let mut sums = [0.0; 7];
+    let specs: Vec<_> = s.specs.iter().filter(|e| e.placement == 0).collect();
+    let mut sim = 0.0;
+    for spec in &specs {
+        let r = s.run_one(spec);
+        let v = serde_json::to_value(&r).expect("record");
+        for (k, f) in fields.iter().enumerate() {
+            sums[k] += v[f].as_f64().unwrap_or(0.0);
+        }
+        sim += r.sim_time_s;
+    }
+    let n = specs.len() as f64;
+    println!("\nper-stage wall time, mean over {} smoke episodes (one thread each):", specs.len());
+    for (k, f) in fields.iter().enumerate() {
+        println!("  {f:<11} {:>9.1} ms", sums[k] / n);
+    }
+    println!("  simulated  {:>9.2} s per episode ({:.1} ms wall per simulated second in execute+settle)", sim / n, (sums[0] + sums[5]) / sim);
+}
+
+fn benches(c: &mut Criterion) {
+    let s = scenario();
+    stage_breakdown(&s);
+
+    let spec = s.specs.iter().find(|e| e.object == "pot_lid" && e.placement == 0).expect("pot lid episode").clone();
+    let mut g = c.benchmark_group("episode");
+    g.sample_size(10).measurement_time(Duration::from_secs(20));
+    g.bench_function("smoke_pot_lid_full", |b| b.iter(|| s.run_one(&spec)));
+    g.finish();
+
+    // The observation the episode captures: the object placed, the robot at its observation pose.
+    let rig = &s.rigs["franka_panda"];
+    let object = &s.objects["mug"];
+    let scene = Scene::place(&s.layout, object, 1);
+    let links = rig.robot.world_link_poses(&rig.observe_q);
+    let camera = links[rig.robot.camera_link];
+    let geometry = SceneGeometry::new(&scene, &scene.world_from_object, &rig.robot, &links);
+    let sensor = IdealDepthCamera::d415(848, 480);
+    let mut g = c.benchmark_group("sensor");
+    g.sample_size(20);
+    g.bench_function("ideal_depth_848x480", |b| b.iter(|| sensor.capture(&geometry, &camera, 0)));
+    g.finish();
+
+    let (frame, labels) = sensor.capture(&geometry, &camera, 0);
+    let (cloud, truth) = back_project(&frame, &labels, &camera, s.layout.table.top_height, s.layout.workspace.center_xy, &s.settings.cloud);
+    let mask = OracleSegmenter::new(object, &truth).segment(&cloud, &Prompt::parse("handle").expect("prompt")).expect("mask");
+    let generator = AntipodalGenerator::new(rig.gripper.clone(), s.settings.grasp.clone());
+    let request = GraspRequest {
+        cloud: &cloud,
+        mask: &mask,
+        viewpoint: Point3::from(camera.translation.vector),
+        table_height: s.layout.table.top_height,
+        view: None,
+        seed: 3,
+    };
+    let mut g = c.benchmark_group("grasp");
+    g.sample_size(20);
+    g.bench_function("antipodal_mug_handle", |b| b.iter(|| generator.generate(&request)));
+    g.finish();
+}
+
+criterion_group!(all, benches);
+criterion_main!(all);

@@ -9,7 +9,7 @@ use nalgebra::{Point3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::error::Result;
-use crate::grasp::{AntipodalGenerator, AntipodalSettings, GraspCandidate, GraspGenerator, GraspRequest, GripperModel};
+use crate::grasp::{AntipodalGenerator, AntipodalSettings, GraspCandidate, GraspGenerator, GraspRequest, GripperModel, View};
 use crate::math::{rotation_from_zy, to_pose, Iso};
 use crate::physics::{EngineKind, PhysicsEngine, PhysicsSettings};
 use crate::robot::{DlsIk, InverseKinematics, Robot};
@@ -159,6 +159,10 @@ pub struct EpisodeRecord {
     pub grasp_rank: Option<usize>,
     pub grasp_score: Option<f64>,
     pub grasp_width: Option<f64>,
+    /// Executed grasp, world_from_tcp as [x, y, z, qx, qy, qz, qw].
+    pub grasp_pose: Option<[f64; 7]>,
+    /// The object's pose when the camera captured it, as [x, y, z, qx, qy, qz, qw].
+    pub object_pose: Option<[f64; 7]>,
     pub object_rise_m: f64,
     pub hold_slip_m: f64,
     pub approach_push_m: f64,
@@ -204,6 +208,8 @@ impl EpisodeRecord {
             grasp_rank: None,
             grasp_score: None,
             grasp_width: None,
+            grasp_pose: None,
+            object_pose: None,
             object_rise_m: 0.0,
             hold_slip_m: 0.0,
             approach_push_m: 0.0,
@@ -500,6 +506,7 @@ fn run_stages(spec: &EpisodeSpec, rig: &RobotRig, layout: &Layout, object: &Obje
     let (cloud, truth) = back_project(&frame, &labels, &believed_camera, table_height, layout.workspace.center_xy, &settings.cloud);
     rec.cloud_points = cloud.len();
     rec.true_part_points = truth.part_of_point.iter().filter(|p| **p == Some(target_part as u16)).count();
+    rec.object_pose = Some(pose7(&object_at_capture));
     rec.capture_ms = ms(t);
 
     // Segment.
@@ -534,6 +541,10 @@ fn run_stages(spec: &EpisodeSpec, rig: &RobotRig, layout: &Layout, object: &Obje
         mask: &mask,
         viewpoint: Point3::from(believed_camera.translation.vector),
         table_height,
+        view: Some(View {
+            frame: &frame,
+            world_from_camera: believed_camera,
+        }),
         seed: spec.seed,
     });
     rec.grasp_ms = ms(t);
@@ -569,6 +580,7 @@ fn run_stages(spec: &EpisodeSpec, rig: &RobotRig, layout: &Layout, object: &Obje
     rec.grasp_rank = Some(rank);
     rec.grasp_score = Some(candidate.score);
     rec.grasp_width = Some(plan.width);
+    rec.grasp_pose = Some(pose7(&candidate.world_from_tcp));
 
     // Execute: pregrasp, straight approach, close, lift, hold.
     let t = Instant::now();
@@ -624,6 +636,12 @@ fn run_stages(spec: &EpisodeSpec, rig: &RobotRig, layout: &Layout, object: &Obje
         rec.fail(reason, detail);
     }
     Ok(())
+}
+
+fn pose7(p: &Iso) -> [f64; 7] {
+    let t = p.translation.vector;
+    let q = p.rotation.quaternion();
+    [t.x, t.y, t.z, q.i, q.j, q.k, q.w].map(round6)
 }
 
 fn round6(v: f64) -> f64 {

@@ -5,6 +5,7 @@
 
 use nalgebra::{Point3, Rotation3, Unit, UnitQuaternion, Vector3};
 use rand::seq::SliceRandom;
+use rayon::prelude::*;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -29,6 +30,12 @@ pub struct AntipodalSettings {
     pub approach_distance: f64,
     /// Cloud points closer than this to a gripper box count as a collision (m).
     pub collision_margin: f64,
+    /// Points off the mask closer than this to a finger at the grasp pose reject the grasp: touching
+    /// another part is a wrong-part grasp (m).
+    pub other_part_clearance: f64,
+    /// A finger may reach this far into space hidden behind an observed surface (m); deeper means it could
+    /// meet geometry the camera cannot see (the back of a handle, a gap behind a bar).
+    pub max_hidden_depth: f64,
     /// Gripper boxes must stay this far above the table (m).
     pub table_clearance: f64,
     /// Minimum number of part points between the pads.
@@ -48,6 +55,8 @@ impl Default for AntipodalSettings {
             clearance: 0.012,
             approach_distance: 0.10,
             collision_margin: 0.002,
+            max_hidden_depth: 0.012,
+            other_part_clearance: 0.006,
             table_clearance: 0.003,
             min_points_between: 4,
             normal_radius: 0.007,
@@ -105,7 +114,34 @@ impl AntipodalGenerator {
             });
             pairs.extend(best);
         }
-        pairs
+        // Many first contacts find the same pinch; keep the best pair per 4 mm centre cell and closing
+        // direction (either sign), in first-seen order.
+        let mut cells: std::collections::HashMap<[i64; 6], usize> = std::collections::HashMap::new();
+        let mut unique: Vec<Pair> = Vec::new();
+        for p in pairs {
+            let c = nalgebra::center(&points[p.a], &points[p.b]);
+            let mut u = (points[p.b] - points[p.a]).normalize();
+            if u.x < 0.0 || (u.x == 0.0 && u.y < 0.0) {
+                u = -u;
+            }
+            let key = [
+                (c.x / 0.004).floor() as i64,
+                (c.y / 0.004).floor() as i64,
+                (c.z / 0.004).floor() as i64,
+                (u.x * 4.0).round() as i64,
+                (u.y * 4.0).round() as i64,
+                (u.z * 4.0).round() as i64,
+            ];
+            match cells.get(&key) {
+                Some(&i) if unique[i].quality >= p.quality => {}
+                Some(&i) => unique[i] = p,
+                None => {
+                    cells.insert(key, unique.len());
+                    unique.push(p);
+                }
+            }
+        }
+        unique
     }
 }
 
@@ -131,9 +167,9 @@ impl GraspGenerator for AntipodalGenerator {
         let centroid = points.iter().fold(Vector3::zeros(), |acc, p| acc + p.coords) / points.len() as f64;
         let search_radius = 0.25;
         let cos_cone = (1.0 / (1.0 + s.friction.powi(2))).sqrt();
-        let mut out = Vec::new();
         let down = -Vector3::z();
-        for pair in &pairs {
+        let evaluate = |pair: &Pair| -> Vec<GraspCandidate> {
+            let mut out = Vec::new();
             let (pa, pb) = (points[pair.a], points[pair.b]);
             let center = nalgebra::center(&pa, &pb);
             // Any closing direction inside both friction cones is antipodal; take the most level one
@@ -161,7 +197,7 @@ impl GraspGenerator for AntipodalGenerator {
                 base = view - closing * closing.dot(&view);
             }
             if base.norm() < 1e-6 {
-                continue;
+                return out;
             }
             let base = base.normalize();
             let axis = Unit::new_normalize(closing);
@@ -177,7 +213,7 @@ impl GraspGenerator for AntipodalGenerator {
                 for &depth in &s.depths {
                     let tcp = center + approach * depth;
                     let world_from_tcp = Iso::from_parts(nalgebra::Translation3::from(tcp.coords), rotation);
-                    if let Some((between, _)) = self.check(&world_from_tcp, width, points, &near, &req.mask.mask, req.table_height) {
+                    if let Some((between, _)) = self.check(&world_from_tcp, width, points, &near, &req.mask.mask, req.table_height, req.view.as_ref()) {
                         let fill = (between as f64 / 30.0).min(1.0);
                         let vertical = approach.dot(&down);
                         let off_center = (center.coords - centroid).norm();
@@ -194,7 +230,10 @@ impl GraspGenerator for AntipodalGenerator {
                     }
                 }
             }
-        }
+            out
+        };
+        // Pairs are independent: evaluate them in parallel, keeping their (seeded) order.
+        let mut out: Vec<GraspCandidate> = pairs.par_iter().map(evaluate).collect::<Vec<_>>().into_iter().flatten().collect();
         // Best first; ties broken by generation order, which is seeded, so the ranking is deterministic.
         out.sort_by(|a, b| b.score.total_cmp(&a.score));
         let mut kept: Vec<GraspCandidate> = Vec::new();
@@ -220,22 +259,42 @@ impl GraspGenerator for AntipodalGenerator {
 impl AntipodalGenerator {
     /// Collision and content check of one grasp. Returns (part points between the pads, other points
     /// between the pads) when the gripper, swept along the approach, touches neither cloud nor table.
-    fn check(&self, world_from_tcp: &Iso, width: f64, points: &[Point3<f64>], near: &[usize], mask: &[bool], table_height: f64) -> Option<(usize, usize)> {
+    #[allow(clippy::too_many_arguments)]
+    fn check(&self, world_from_tcp: &Iso, width: f64, points: &[Point3<f64>], near: &[usize], mask: &[bool], table_height: f64, view: Option<&super::View>) -> Option<(usize, usize)> {
         let s = &self.settings;
         let g = &self.gripper;
         let tcp_from_world = world_from_tcp.inverse();
         let swept_palm: Vec<_> = g.palm.iter().map(|b| b.swept_back(s.approach_distance)).collect();
         let mut finger_boxes = Vec::new();
+        let mut fingers_at_grasp = Vec::new();
         let mut pads = Vec::new();
         for f in &g.fingers {
             let shift = f.opening_direction * (width / 2.0);
             finger_boxes.extend(f.boxes.iter().map(|b| b.shifted(shift).swept_back(s.approach_distance)));
+            fingers_at_grasp.extend(f.boxes.iter().map(|b| b.shifted(shift)));
             pads.extend(f.pads.iter().map(|b| b.shifted(shift)));
         }
         // Table: every corner of every swept box above the table top.
         for b in swept_palm.iter().chain(&finger_boxes) {
             if b.corners().any(|c| (world_from_tcp * Point3::from(c)).z < table_height + s.table_clearance) {
                 return None;
+            }
+        }
+        // Free space: sample each finger box at the grasp pose; none of it may lie deep behind what the
+        // camera saw.
+        if let Some(view) = view {
+            for f in &g.fingers {
+                let shift = f.opening_direction * (width / 2.0);
+                for b in f.boxes.iter().map(|b| b.shifted(shift)) {
+                    for k in 0..27 {
+                        let t = Vector3::new((k % 3) as f64 / 2.0, ((k / 3) % 3) as f64 / 2.0, (k / 9) as f64 / 2.0);
+                        let local = b.min + (b.max - b.min).component_mul(&t);
+                        let p = world_from_tcp * Point3::from(local);
+                        if view.depth_behind_surface(&p).is_some_and(|d| d > s.max_hidden_depth) {
+                            return None;
+                        }
+                    }
+                }
             }
         }
         // The closing region: between the pads' inner faces, over the pads' x/z extent.
@@ -252,6 +311,9 @@ impl AntipodalGenerator {
         for &i in near {
             let p = (tcp_from_world * points[i]).coords;
             if swept_palm.iter().chain(&finger_boxes).any(|b| b.contains(&p, s.collision_margin)) {
+                return None;
+            }
+            if !mask[i] && fingers_at_grasp.iter().any(|b| b.contains(&p, s.other_part_clearance)) {
                 return None;
             }
             if p.x >= xmin && p.x <= xmax && p.z >= zmin && p.z <= zmax && p.y.abs() < half_gap {

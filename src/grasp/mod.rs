@@ -23,7 +23,36 @@ pub struct GraspRequest<'a> {
     pub viewpoint: Point3<f64>,
     /// Table-top height (world z) — a calibrated quantity, like the camera extrinsics.
     pub table_height: f64,
+    /// The depth image the cloud came from, for free-space checks: space behind an observed surface is
+    /// unknown and may hold hidden geometry. `None` skips the check.
+    pub view: Option<View<'a>>,
     pub seed: u64,
+}
+
+/// A depth frame with the camera pose it was taken from.
+#[derive(Clone, Copy)]
+pub struct View<'a> {
+    pub frame: &'a crate::sensor::DepthFrame,
+    pub world_from_camera: Iso,
+}
+
+impl View<'_> {
+    /// How far `p` (world) lies behind the surface the camera saw along its ray (m); ≤ 0 when the camera
+    /// saw it as free space, `None` outside the image or where the pixel has no depth.
+    pub fn depth_behind_surface(&self, p: &Point3<f64>) -> Option<f64> {
+        let c = self.world_from_camera.inverse_transform_point(p);
+        if c.z <= 0.0 {
+            return None;
+        }
+        let k = &self.frame.intrinsics;
+        let u = (c.x / c.z * k.fx + k.cx).floor();
+        let v = (c.y / c.z * k.fy + k.cy).floor();
+        if u < 0.0 || v < 0.0 || u >= k.width as f64 || v >= k.height as f64 {
+            return None;
+        }
+        let d = self.frame.depth[v as usize * k.width + u as usize] as f64;
+        (d > 0.0).then(|| c.z - d)
+    }
 }
 
 /// A proposed grasp: TCP pose (z = approach direction, y = closing axis), the opening to pre-shape to, and
