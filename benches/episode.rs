@@ -15,11 +15,20 @@ use partgrasp::segment::{OracleSegmenter, PartSegmenter, Prompt};
 use partgrasp::sensor::{back_project, DepthSensor, IdealDepthCamera, SceneGeometry};
 
 fn scenario() -> Scenario {
-    Scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/smoke.toml")).expect("smoke scenario")
+    Scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/smoke.toml"))
+        .expect("smoke scenario")
 }
 
 fn stage_breakdown(s: &Scenario) {
-    let fields = ["settle_ms", "capture_ms", "segment_ms", "grasp_ms", "plan_ms", "execute_ms", "total_ms"];
+    let fields = [
+        "settle_ms",
+        "capture_ms",
+        "segment_ms",
+        "grasp_ms",
+        "plan_ms",
+        "execute_ms",
+        "total_ms",
+    ];
     let mut sums = [0.0; 7];
     let specs: Vec<_> = s.specs.iter().filter(|e| e.placement == 0).collect();
     let mut sim = 0.0;
@@ -32,18 +41,30 @@ fn stage_breakdown(s: &Scenario) {
         sim += r.sim_time_s;
     }
     let n = specs.len() as f64;
-    println!("\nper-stage wall time, mean over {} smoke episodes (one thread each):", specs.len());
+    println!(
+        "\nper-stage wall time, mean over {} smoke episodes (one thread each):",
+        specs.len()
+    );
     for (k, f) in fields.iter().enumerate() {
         println!("  {f:<11} {:>9.1} ms", sums[k] / n);
     }
-    println!("  simulated  {:>9.2} s per episode ({:.1} ms wall per simulated second in execute+settle)", sim / n, (sums[0] + sums[5]) / sim);
+    println!(
+        "  simulated  {:>9.2} s per episode ({:.1} ms wall per simulated second in execute+settle)",
+        sim / n,
+        (sums[0] + sums[5]) / sim
+    );
 }
 
 fn benches(c: &mut Criterion) {
     let s = scenario();
     stage_breakdown(&s);
 
-    let spec = s.specs.iter().find(|e| e.object == "pot_lid" && e.placement == 0).expect("pot lid episode").clone();
+    let spec = s
+        .specs
+        .iter()
+        .find(|e| e.object == "pot_lid" && e.placement == 0)
+        .expect("pot lid episode")
+        .clone();
     let mut g = c.benchmark_group("episode");
     g.sample_size(10).measurement_time(Duration::from_secs(20));
     g.bench_function("smoke_pot_lid_full", |b| b.iter(|| s.run_one(&spec)));
@@ -59,12 +80,23 @@ fn benches(c: &mut Criterion) {
     let sensor = IdealDepthCamera::d415(848, 480);
     let mut g = c.benchmark_group("sensor");
     g.sample_size(20);
-    g.bench_function("ideal_depth_848x480", |b| b.iter(|| sensor.capture(&geometry, &camera, 0)));
+    g.bench_function("ideal_depth_848x480", |b| {
+        b.iter(|| sensor.capture(&geometry, &camera, 0))
+    });
     g.finish();
 
     let (frame, labels) = sensor.capture(&geometry, &camera, 0);
-    let (cloud, truth) = back_project(&frame, &labels, &camera, s.layout.table.top_height, s.layout.workspace.center_xy, &s.settings.cloud);
-    let mask = OracleSegmenter::new(object, &truth).segment(&cloud, &Prompt::parse("handle").expect("prompt")).expect("mask");
+    let (cloud, truth) = back_project(
+        &frame,
+        &labels,
+        &camera,
+        s.layout.table.top_height,
+        s.layout.workspace.center_xy,
+        &s.settings.cloud,
+    );
+    let mask = OracleSegmenter::new(object, &truth)
+        .segment(&cloud, &Prompt::parse("handle").expect("prompt"))
+        .expect("mask");
     let generator = AntipodalGenerator::new(rig.gripper.clone(), s.settings.grasp.clone());
     let request = GraspRequest {
         cloud: &cloud,
@@ -76,7 +108,9 @@ fn benches(c: &mut Criterion) {
     };
     let mut g = c.benchmark_group("grasp");
     g.sample_size(20);
-    g.bench_function("antipodal_mug_handle", |b| b.iter(|| generator.generate(&request)));
+    g.bench_function("antipodal_mug_handle", |b| {
+        b.iter(|| generator.generate(&request))
+    });
     g.finish();
 }
 

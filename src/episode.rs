@@ -9,13 +9,18 @@ use nalgebra::{Point3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::error::Result;
-use crate::grasp::{AntipodalGenerator, AntipodalSettings, GraspCandidate, GraspGenerator, GraspRequest, GripperModel, View};
+use crate::grasp::{
+    AntipodalGenerator, AntipodalSettings, GraspCandidate, GraspGenerator, GraspRequest,
+    GripperModel, View,
+};
 use crate::math::{rotation_from_zy, to_pose, Iso};
 use crate::physics::{EngineKind, PhysicsEngine, PhysicsSettings};
 use crate::robot::{DlsIk, InverseKinematics, Robot};
 use crate::scene::{Layout, ObjectSpec, Scene};
 use crate::score::{judge, segmentation_iou, ExecutionTrace, FailureReason, ScoreSettings};
-use crate::segment::{resolve_part, OracleSegmenter, PartSegmenter, Prompt, PromptForm, SegmenterKind};
+use crate::segment::{
+    resolve_part, OracleSegmenter, PartSegmenter, Prompt, PromptForm, SegmenterKind,
+};
 use crate::sensor::{back_project, CloudSettings, SceneGeometry, SensorKind};
 
 /// Everything that identifies one episode; derived from a scenario.
@@ -105,7 +110,8 @@ impl RobotRig {
         let target = base * Point3::from(o.target);
         let view = base.rotation * Vector3::new(o.tilt.sin(), 0.0, -o.tilt.cos());
         let camera_rot = rotation_from_zy(&view, &(base.rotation * -Vector3::x()));
-        let world_from_camera = Iso::from_parts((target - view * o.distance).coords.into(), camera_rot);
+        let world_from_camera =
+            Iso::from_parts((target - view * o.distance).coords.into(), camera_rot);
         let world_from_tcp = world_from_camera * robot.tcp_from_camera().inverse();
         let base_from_tcp = base.inverse() * world_from_tcp;
         let seed = robot.arm_q(&robot.home);
@@ -261,7 +267,15 @@ enum PlanError {
 }
 
 /// Straight tool line from `start` to `end` (base frame), as IK waypoints seeded one from the next.
-fn line_ik(robot: &Robot, ik: &DlsIk, start: &Iso, end: &Iso, seed: &[f64], spacing: f64, rng: u64) -> std::result::Result<Vec<Vec<f64>>, String> {
+fn line_ik(
+    robot: &Robot,
+    ik: &DlsIk,
+    start: &Iso,
+    end: &Iso,
+    seed: &[f64],
+    spacing: f64,
+    rng: u64,
+) -> std::result::Result<Vec<Vec<f64>>, String> {
     let length = (end.translation.vector - start.translation.vector).norm();
     let n = ((length / spacing).ceil() as usize).max(2);
     let mut out = Vec::with_capacity(n + 1);
@@ -269,10 +283,18 @@ fn line_ik(robot: &Robot, ik: &DlsIk, start: &Iso, end: &Iso, seed: &[f64], spac
     for k in 0..=n {
         let s = k as f64 / n as f64;
         let pose = start.lerp_slerp(end, s);
-        let next = ik.solve(&robot.model, &robot.arm, &pose, &q, rng + k as u64).map_err(|e| e.to_string())?;
-        let jump = next.iter().zip(&q).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        let next = ik
+            .solve(&robot.model, &robot.arm, &pose, &q, rng + k as u64)
+            .map_err(|e| e.to_string())?;
+        let jump = next
+            .iter()
+            .zip(&q)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
         if k > 0 && jump > 0.2 {
-            return Err(format!("joint jump of {jump:.2} rad between waypoints (IK branch switch)"));
+            return Err(format!(
+                "joint jump of {jump:.2} rad between waypoints (IK branch switch)"
+            ));
         }
         q = next;
         out.push(q.clone());
@@ -292,14 +314,23 @@ fn table_clearance(robot: &Robot, arm_q: &[f64], width: f64, table_height: f64) 
         }
         for c in &link.collisions {
             let (shape, shape_from_parry) = c.to_parry();
-            let aabb = shape.compute_aabb(&to_pose(&(poses[li] * c.link_from_shape * shape_from_parry)));
+            let aabb = shape.compute_aabb(&to_pose(
+                &(poses[li] * c.link_from_shape * shape_from_parry),
+            ));
             lowest = lowest.min(aabb.mins.z as f64 - table_height);
         }
     }
     lowest
 }
 
-fn plan_grasp(rig: &RobotRig, candidate: &GraspCandidate, start_q: &[f64], table_height: f64, motion: &MotionSettings, rng: u64) -> std::result::Result<GraspPlan, PlanError> {
+fn plan_grasp(
+    rig: &RobotRig,
+    candidate: &GraspCandidate,
+    start_q: &[f64],
+    table_height: f64,
+    motion: &MotionSettings,
+    rng: u64,
+) -> std::result::Result<GraspPlan, PlanError> {
     let robot = &rig.robot;
     let ik = DlsIk::default();
     let base_from_world = robot.world_from_base.inverse();
@@ -311,8 +342,16 @@ fn plan_grasp(rig: &RobotRig, candidate: &GraspCandidate, start_q: &[f64], table
         let world_from_tcp = candidate.world_from_tcp * variant;
         let approach = world_from_tcp.rotation * Vector3::z();
         let grasp = base_from_world * world_from_tcp;
-        let pre = base_from_world * Iso::from_parts((world_from_tcp.translation.vector - approach * motion.pregrasp_distance).into(), world_from_tcp.rotation);
-        let lifted = base_from_world * Iso::from_parts((world_from_tcp.translation.vector + Vector3::z() * motion.lift_height).into(), world_from_tcp.rotation);
+        let pre = base_from_world
+            * Iso::from_parts(
+                (world_from_tcp.translation.vector - approach * motion.pregrasp_distance).into(),
+                world_from_tcp.rotation,
+            );
+        let lifted = base_from_world
+            * Iso::from_parts(
+                (world_from_tcp.translation.vector + Vector3::z() * motion.lift_height).into(),
+                world_from_tcp.rotation,
+            );
         let seed = robot.arm_q(start_q);
         let rng = rng.wrapping_add(1000 * k as u64);
         let pregrasp = match ik.solve(&robot.model, &robot.arm, &pre, &seed, rng) {
@@ -322,15 +361,34 @@ fn plan_grasp(rig: &RobotRig, candidate: &GraspCandidate, start_q: &[f64], table
                 continue;
             }
         };
-        let approach_q = match line_ik(robot, &ik, &pre, &grasp, &pregrasp, motion.waypoint_spacing, rng + 1) {
+        let approach_q = match line_ik(
+            robot,
+            &ik,
+            &pre,
+            &grasp,
+            &pregrasp,
+            motion.waypoint_spacing,
+            rng + 1,
+        ) {
             Ok(w) => w,
             Err(e) => {
                 last_err = PlanError::Unreachable(format!("approach: {e}"));
                 continue;
             }
         };
-        let grasp_q = approach_q.last().cloned().unwrap_or_else(|| pregrasp.clone());
-        let lift_q = match line_ik(robot, &ik, &grasp, &lifted, &grasp_q, motion.waypoint_spacing, rng + 500) {
+        let grasp_q = approach_q
+            .last()
+            .cloned()
+            .unwrap_or_else(|| pregrasp.clone());
+        let lift_q = match line_ik(
+            robot,
+            &ik,
+            &grasp,
+            &lifted,
+            &grasp_q,
+            motion.waypoint_spacing,
+            rng + 500,
+        ) {
             Ok(w) => w,
             Err(e) => {
                 last_err = PlanError::Unreachable(format!("lift: {e}"));
@@ -343,10 +401,17 @@ fn plan_grasp(rig: &RobotRig, candidate: &GraspCandidate, start_q: &[f64], table
             .map(|q| table_clearance(robot, q, candidate.width, table_height))
             .fold(f64::INFINITY, f64::min);
         if clearance < 0.002 {
-            last_err = PlanError::Collision(format!("arm passes {:.1} mm from the table", clearance * 1e3));
+            last_err = PlanError::Collision(format!(
+                "arm passes {:.1} mm from the table",
+                clearance * 1e3
+            ));
             continue;
         }
-        let dist: f64 = pregrasp.iter().zip(&seed).map(|(a, b)| (a - b).powi(2)).sum();
+        let dist: f64 = pregrasp
+            .iter()
+            .zip(&seed)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum();
         plans.push((
             dist,
             GraspPlan {
@@ -397,7 +462,7 @@ impl Executor<'_> {
     fn step(&mut self) -> Result<()> {
         self.engine.step()?;
         self.steps += 1;
-        if self.steps % 10 == 0 {
+        if self.steps.is_multiple_of(10) {
             for c in self.engine.robot_object_contacts() {
                 self.max_penetration = self.max_penetration.max(c.depth);
             }
@@ -406,7 +471,13 @@ impl Executor<'_> {
     }
 
     /// Follows piecewise-linear arm waypoints under a minimum-jerk time scaling.
-    fn follow(&mut self, waypoints: &[Vec<f64>], duration: f64, fingers: Fingers, mut each: impl FnMut(&Self)) -> Result<()> {
+    fn follow(
+        &mut self,
+        waypoints: &[Vec<f64>],
+        duration: f64,
+        fingers: Fingers,
+        mut each: impl FnMut(&Self),
+    ) -> Result<()> {
         let dt = self.engine.dt();
         let steps = (duration / dt).ceil().max(1.0) as usize;
         let segments = waypoints.len().saturating_sub(1).max(1);
@@ -416,9 +487,16 @@ impl Executor<'_> {
             let x = s * segments as f64;
             let i = (x.floor() as usize).min(segments - 1);
             let frac = x - i as f64;
-            let (a, b) = (&waypoints[i.min(waypoints.len() - 1)], &waypoints[(i + 1).min(waypoints.len() - 1)]);
+            let (a, b) = (
+                &waypoints[i.min(waypoints.len() - 1)],
+                &waypoints[(i + 1).min(waypoints.len() - 1)],
+            );
             let q: Vec<f64> = a.iter().zip(b).map(|(a, b)| a + (b - a) * frac).collect();
-            let qd: Vec<f64> = a.iter().zip(b).map(|(a, b)| (b - a) * segments as f64 * ds / duration).collect();
+            let qd: Vec<f64> = a
+                .iter()
+                .zip(b)
+                .map(|(a, b)| (b - a) * segments as f64 * ds / duration)
+                .collect();
             let (w, wd) = match fingers {
                 Fingers::Hold(w) => (w, 0.0),
                 Fingers::Ramp { from, to } => (from + (to - from) * s, (to - from) * ds / duration),
@@ -439,7 +517,11 @@ impl Executor<'_> {
     /// A joint-space move to `target`, timed so the peak joint speed stays under the limit.
     fn move_to(&mut self, target: &[f64], fingers: Fingers) -> Result<()> {
         let from = self.arm_cmd.clone();
-        let span = from.iter().zip(target).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        let span = from
+            .iter()
+            .zip(target)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
         // Minimum-jerk peak speed is 1.875 · span / T.
         let duration = (1.875 * span / self.rig.robot.control.max_joint_speed).max(0.6);
         self.follow(&[from, target.to_vec()], duration, fingers, |_| {})
@@ -455,7 +537,13 @@ impl Executor<'_> {
 }
 
 /// Runs one episode. Never panics on bad input: every failure becomes a reason in the record.
-pub fn run_episode(spec: &EpisodeSpec, rig: &RobotRig, layout: &Layout, object: &ObjectSpec, settings: &EpisodeSettings) -> EpisodeRecord {
+pub fn run_episode(
+    spec: &EpisodeSpec,
+    rig: &RobotRig,
+    layout: &Layout,
+    object: &ObjectSpec,
+    settings: &EpisodeSettings,
+) -> EpisodeRecord {
     let start = Instant::now();
     let mut rec = EpisodeRecord::new(spec);
     let mut sim_time = 0.0;
@@ -467,11 +555,22 @@ pub fn run_episode(spec: &EpisodeSpec, rig: &RobotRig, layout: &Layout, object: 
     rec
 }
 
-fn run_stages(spec: &EpisodeSpec, rig: &RobotRig, layout: &Layout, object: &ObjectSpec, settings: &EpisodeSettings, rec: &mut EpisodeRecord, sim_time: &mut f64) -> Result<()> {
+fn run_stages(
+    spec: &EpisodeSpec,
+    rig: &RobotRig,
+    layout: &Layout,
+    object: &ObjectSpec,
+    settings: &EpisodeSettings,
+    rec: &mut EpisodeRecord,
+    sim_time: &mut f64,
+) -> Result<()> {
     let robot = &rig.robot;
     let motion = &settings.motion;
     let Some(target_part) = resolve_part(object, &spec.part) else {
-        rec.fail(FailureReason::SegmenterFault, format!("object {} has no part `{}`", object.name, spec.part));
+        rec.fail(
+            FailureReason::SegmenterFault,
+            format!("object {} has no part `{}`", object.name, spec.part),
+        );
         return Ok(());
     };
     let scene = Scene::place(layout, object, spec.placement_seed);
@@ -479,7 +578,9 @@ fn run_stages(spec: &EpisodeSpec, rig: &RobotRig, layout: &Layout, object: &Obje
 
     // Settle, then move to the observation pose.
     let t = Instant::now();
-    let engine = spec.engine.build(&scene, robot, &robot.home, &settings.physics)?;
+    let engine = spec
+        .engine
+        .build(&scene, robot, &robot.home, &settings.physics)?;
     let mut ex = Executor {
         engine,
         rig,
@@ -503,9 +604,20 @@ fn run_stages(spec: &EpisodeSpec, rig: &RobotRig, layout: &Layout, object: &Obje
     let geometry = SceneGeometry::new(&scene, &object_at_capture, robot, &true_links);
     let (frame, labels) = sensor.capture(&geometry, &true_links[robot.camera_link], spec.seed);
     let believed_camera = robot.world_link_poses(&ex.engine.joint_positions())[robot.camera_link];
-    let (cloud, truth) = back_project(&frame, &labels, &believed_camera, table_height, layout.workspace.center_xy, &settings.cloud);
+    let (cloud, truth) = back_project(
+        &frame,
+        &labels,
+        &believed_camera,
+        table_height,
+        layout.workspace.center_xy,
+        &settings.cloud,
+    );
     rec.cloud_points = cloud.len();
-    rec.true_part_points = truth.part_of_point.iter().filter(|p| **p == Some(target_part as u16)).count();
+    rec.true_part_points = truth
+        .part_of_point
+        .iter()
+        .filter(|p| **p == Some(target_part as u16))
+        .count();
     rec.object_pose = Some(pose7(&object_at_capture));
     rec.capture_ms = ms(t);
 
@@ -523,13 +635,23 @@ fn run_stages(spec: &EpisodeSpec, rig: &RobotRig, layout: &Layout, object: &Obje
         }
     };
     if mask.mask.len() != cloud.len() {
-        rec.fail(FailureReason::SegmenterFault, format!("mask has {} entries for {} points", mask.mask.len(), cloud.len()));
+        rec.fail(
+            FailureReason::SegmenterFault,
+            format!(
+                "mask has {} entries for {} points",
+                mask.mask.len(),
+                cloud.len()
+            ),
+        );
         return Ok(());
     }
     rec.mask_points = mask.count();
     rec.seg_iou = segmentation_iou(&mask, &truth, target_part);
     if rec.mask_points < settings.grasp.min_points_between {
-        rec.fail(FailureReason::NoPartPoints, format!("mask holds {} points", rec.mask_points));
+        rec.fail(
+            FailureReason::NoPartPoints,
+            format!("mask holds {} points", rec.mask_points),
+        );
         return Ok(());
     }
 
@@ -550,7 +672,10 @@ fn run_stages(spec: &EpisodeSpec, rig: &RobotRig, layout: &Layout, object: &Obje
     rec.grasp_ms = ms(t);
     rec.grasp_candidates = candidates.len();
     if candidates.is_empty() {
-        rec.fail(FailureReason::NoGrasp, "no collision-free antipodal grasp on the mask");
+        rec.fail(
+            FailureReason::NoGrasp,
+            "no collision-free antipodal grasp on the mask",
+        );
         return Ok(());
     }
 
@@ -560,7 +685,14 @@ fn run_stages(spec: &EpisodeSpec, rig: &RobotRig, layout: &Layout, object: &Obje
     let mut chosen = None;
     let mut last = None;
     for (rank, c) in candidates.iter().take(motion.max_candidates).enumerate() {
-        match plan_grasp(rig, c, &current, table_height, motion, spec.seed.wrapping_add(rank as u64 * 7919)) {
+        match plan_grasp(
+            rig,
+            c,
+            &current,
+            table_height,
+            motion,
+            spec.seed.wrapping_add(rank as u64 * 7919),
+        ) {
             Ok(plan) => {
                 chosen = Some((rank, c, plan));
                 break;
@@ -585,22 +717,50 @@ fn run_stages(spec: &EpisodeSpec, rig: &RobotRig, layout: &Layout, object: &Obje
     // Execute: pregrasp, straight approach, close, lift, hold.
     let t = Instant::now();
     let width = plan.width;
-    ex.move_to(&plan.pregrasp, Fingers::Ramp { from: ex.width_cmd, to: width })?;
+    ex.move_to(
+        &plan.pregrasp,
+        Fingers::Ramp {
+            from: ex.width_cmd,
+            to: width,
+        },
+    )?;
     let approach_len = motion.pregrasp_distance;
-    ex.follow(&plan.approach, ex.tool_duration(approach_len), Fingers::Hold(width), |_| {})?;
-    let push = (ex.engine.object_pose().translation.vector - object_at_capture.translation.vector).norm();
-    ex.follow(&[ex.arm_cmd.clone(), ex.arm_cmd.clone()], motion.close_time, Fingers::Ramp { from: width, to: 0.0 }, |_| {})?;
+    ex.follow(
+        &plan.approach,
+        ex.tool_duration(approach_len),
+        Fingers::Hold(width),
+        |_| {},
+    )?;
+    let push =
+        (ex.engine.object_pose().translation.vector - object_at_capture.translation.vector).norm();
+    ex.follow(
+        &[ex.arm_cmd.clone(), ex.arm_cmd.clone()],
+        motion.close_time,
+        Fingers::Ramp {
+            from: width,
+            to: 0.0,
+        },
+        |_| {},
+    )?;
     ex.pause(motion.close_pause, |_| {})?;
-    ex.follow(&plan.lift, ex.tool_duration(motion.lift_height), Fingers::Hold(0.0), |_| {})?;
+    ex.follow(
+        &plan.lift,
+        ex.tool_duration(motion.lift_height),
+        Fingers::Hold(0.0),
+        |_| {},
+    )?;
     let tcp_from_object_start = ex.world_from_tcp().inverse() * ex.engine.object_pose();
     let mut slip: f64 = 0.0;
     let mut contacts = Vec::new();
     let mut k = 0usize;
     ex.pause(motion.hold, |e| {
         k += 1;
-        if k % 10 == 0 {
+        if k.is_multiple_of(10) {
             let tcp_from_object = e.world_from_tcp().inverse() * e.engine.object_pose();
-            slip = slip.max((tcp_from_object.translation.vector - tcp_from_object_start.translation.vector).norm());
+            slip = slip.max(
+                (tcp_from_object.translation.vector - tcp_from_object_start.translation.vector)
+                    .norm(),
+            );
             contacts.extend(e.engine.robot_object_contacts());
         }
     })?;
@@ -622,16 +782,32 @@ fn run_stages(spec: &EpisodeSpec, rig: &RobotRig, layout: &Layout, object: &Obje
     rec.hold_slip_m = round6(trace.hold_slip);
     rec.approach_push_m = round6(trace.approach_push);
     rec.max_penetration_m = round6(trace.max_penetration);
-    rec.hold_contacts_on_part = trace.hold_contacts.iter().filter(|c| c.part == target_part).count();
+    rec.hold_contacts_on_part = trace
+        .hold_contacts
+        .iter()
+        .filter(|c| c.part == target_part)
+        .count();
     rec.hold_contacts_off_part = trace.hold_contacts.len() - rec.hold_contacts_on_part;
     if let Some(reason) = verdict.failure {
         let detail = match reason {
             FailureReason::WrongPart => {
-                let names: std::collections::BTreeSet<&str> = trace.hold_contacts.iter().filter(|c| c.part != target_part).map(|c| object.parts[c.part].name.as_str()).collect();
-                format!("contacts on {}", names.into_iter().collect::<Vec<_>>().join(", "))
+                let names: std::collections::BTreeSet<&str> = trace
+                    .hold_contacts
+                    .iter()
+                    .filter(|c| c.part != target_part)
+                    .map(|c| object.parts[c.part].name.as_str())
+                    .collect();
+                format!(
+                    "contacts on {}",
+                    names.into_iter().collect::<Vec<_>>().join(", ")
+                )
             }
             FailureReason::Collision => format!("approach pushed the object {:.1} mm", push * 1e3),
-            _ => format!("object rose {:.1} mm, slipped {:.1} mm in hand", trace.rise_end * 1e3, trace.hold_slip * 1e3),
+            _ => format!(
+                "object rose {:.1} mm, slipped {:.1} mm in hand",
+                trace.rise_end * 1e3,
+                trace.hold_slip * 1e3
+            ),
         };
         rec.fail(reason, detail);
     }

@@ -10,7 +10,11 @@ use partgrasp::report;
 use partgrasp::scenario::Scenario;
 
 #[derive(Parser)]
-#[command(name = "partgrasp", version, about = "Simulation-in-the-loop grasp testbed for language-grounded part segmenters")]
+#[command(
+    name = "partgrasp",
+    version,
+    about = "Simulation-in-the-loop grasp testbed for language-grounded part segmenters"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -45,7 +49,10 @@ enum Command {
 
 /// UTC "YYYYMMDD-HHMMSS" from the system clock (civil-from-days, H. Hinnant's algorithm).
 fn timestamp() -> String {
-    let secs = SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0) as i64;
+    let secs = SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or(0) as i64;
     let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
     let z = days + 719_468;
     let era = z.div_euclid(146_097);
@@ -56,7 +63,12 @@ fn timestamp() -> String {
     let d = doy - (153 * mp + 2) / 5 + 1;
     let m = if mp < 10 { mp + 3 } else { mp - 9 };
     let y = yoe + era * 400 + i64::from(m <= 2);
-    format!("{y:04}{m:02}{d:02}-{:02}{:02}{:02}", rem / 3600, (rem / 60) % 60, rem % 60)
+    format!(
+        "{y:04}{m:02}{d:02}-{:02}{:02}{:02}",
+        rem / 3600,
+        (rem / 60) % 60,
+        rem % 60
+    )
 }
 
 fn write_manifest(dir: &Path, scenario: &Scenario, threads: usize, episodes: usize) -> Result<()> {
@@ -71,33 +83,70 @@ fn write_manifest(dir: &Path, scenario: &Scenario, threads: usize, episodes: usi
         "settings": scenario.settings,
     });
     let path = dir.join("manifest.json");
-    std::fs::write(&path, serde_json::to_string_pretty(&manifest)?).with_context(|| format!("writing {}", path.display()))
+    std::fs::write(&path, serde_json::to_string_pretty(&manifest)?)
+        .with_context(|| format!("writing {}", path.display()))
 }
 
-fn run(scenario_path: &Path, runs: &Path, out: Option<PathBuf>, threads: Option<usize>, only: Option<String>, quiet: bool, json: bool) -> Result<()> {
+fn run(
+    scenario_path: &Path,
+    runs: &Path,
+    out: Option<PathBuf>,
+    threads: Option<usize>,
+    only: Option<String>,
+    quiet: bool,
+    json: bool,
+) -> Result<()> {
     if let Some(n) = threads {
-        rayon::ThreadPoolBuilder::new().num_threads(n).build_global().context("configuring worker threads")?;
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .context("configuring worker threads")?;
     }
-    let mut scenario = Scenario::load(scenario_path).with_context(|| format!("loading scenario {}", scenario_path.display()))?;
+    let mut scenario = Scenario::load(scenario_path)
+        .with_context(|| format!("loading scenario {}", scenario_path.display()))?;
     if let Some(filter) = &only {
-        scenario.specs.retain(|s| s.episode_id.contains(filter.as_str()));
+        scenario
+            .specs
+            .retain(|s| s.episode_id.contains(filter.as_str()));
     }
     let dir = out.unwrap_or_else(|| runs.join(&scenario.name).join(timestamp()));
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-    write_manifest(&dir, &scenario, rayon::current_num_threads(), scenario.specs.len())?;
+    write_manifest(
+        &dir,
+        &scenario,
+        rayon::current_num_threads(),
+        scenario.specs.len(),
+    )?;
     let episodes = dir.join("episodes.jsonl");
-    let bar = if quiet { ProgressBar::hidden() } else { ProgressBar::new(scenario.specs.len() as u64) };
+    let bar = if quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(scenario.specs.len() as u64)
+    };
     bar.set_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} episodes [{elapsed_precise}<{eta_precise}] {msg}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} episodes [{elapsed_precise}<{eta_precise}] {msg}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     let records = scenario.run(&episodes, |r| {
-        bar.set_message(format!("{} {}", r.episode_id, if r.success { "ok" } else { r.failure.map_or("?", |f| f.as_str()) }));
+        bar.set_message(format!(
+            "{} {}",
+            r.episode_id,
+            if r.success {
+                "ok"
+            } else {
+                r.failure.map_or("?", |f| f.as_str())
+            }
+        ));
         bar.inc(1);
     })?;
     bar.finish_and_clear();
     if json {
-        println!("{}", serde_json::to_string_pretty(&report::summarize(&records))?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&report::summarize(&records))?
+        );
     } else if !quiet {
         print!("{}", report::table(&records));
         println!("episodes: {}", episodes.display());
@@ -108,6 +157,14 @@ fn run(scenario_path: &Path, runs: &Path, out: Option<PathBuf>, threads: Option<
 fn main() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
-        Command::Run { scenario, runs, out, threads, only, quiet, json } => run(&scenario, &runs, out, threads, only, quiet, json),
+        Command::Run {
+            scenario,
+            runs,
+            out,
+            threads,
+            only,
+            quiet,
+            json,
+        } => run(&scenario, &runs, out, threads, only, quiet, json),
     }
 }

@@ -29,7 +29,10 @@ impl ObjectSummary {
 pub fn summarize(records: &[EpisodeRecord]) -> Vec<ObjectSummary> {
     let mut groups: BTreeMap<(String, String), Vec<&EpisodeRecord>> = BTreeMap::new();
     for r in records {
-        groups.entry((r.object.clone(), r.robot.clone())).or_default().push(r);
+        groups
+            .entry((r.object.clone(), r.robot.clone()))
+            .or_default()
+            .push(r);
     }
     groups
         .into_iter()
@@ -45,7 +48,8 @@ pub fn summarize(records: &[EpisodeRecord]) -> Vec<ObjectSummary> {
                 part: rs[0].part.clone(),
                 episodes: rs.len(),
                 successes: rs.iter().filter(|r| r.success).count(),
-                mean_seg_iou: (!ious.is_empty()).then(|| ious.iter().sum::<f64>() / ious.len() as f64),
+                mean_seg_iou: (!ious.is_empty())
+                    .then(|| ious.iter().sum::<f64>() / ious.len() as f64),
                 failures,
                 object,
                 robot,
@@ -58,12 +62,20 @@ pub fn summarize(records: &[EpisodeRecord]) -> Vec<ObjectSummary> {
 pub fn table(records: &[EpisodeRecord]) -> String {
     let rows = summarize(records);
     let mut s = String::new();
-    let _ = writeln!(s, "{:<16} {:<10} {:<14} {:>8} {:>9} {:>8}  failures", "object", "part", "robot", "episodes", "success", "seg IoU");
+    let _ = writeln!(
+        s,
+        "{:<16} {:<10} {:<14} {:>8} {:>9} {:>8}  failures",
+        "object", "part", "robot", "episodes", "success", "seg IoU"
+    );
     for r in &rows {
         let failures = if r.failures.is_empty() {
             "-".to_string()
         } else {
-            r.failures.iter().map(|(k, v)| format!("{k}:{v}")).collect::<Vec<_>>().join(" ")
+            r.failures
+                .iter()
+                .map(|(k, v)| format!("{k}:{v}"))
+                .collect::<Vec<_>>()
+                .join(" ")
         };
         let _ = writeln!(
             s,
@@ -73,7 +85,8 @@ pub fn table(records: &[EpisodeRecord]) -> String {
             r.robot,
             r.episodes,
             100.0 * r.success_rate(),
-            r.mean_seg_iou.map_or("-".to_string(), |v| format!("{v:.3}")),
+            r.mean_seg_iou
+                .map_or("-".to_string(), |v| format!("{v:.3}")),
             failures
         );
     }
@@ -84,7 +97,11 @@ pub fn table(records: &[EpisodeRecord]) -> String {
         s,
         "overall: {ok}/{n} grasps succeeded ({:.1}%), mean seg IoU {}",
         100.0 * ok as f64 / n.max(1) as f64,
-        if ious.is_empty() { "-".to_string() } else { format!("{:.3}", ious.iter().sum::<f64>() / ious.len() as f64) }
+        if ious.is_empty() {
+            "-".to_string()
+        } else {
+            format!("{:.3}", ious.iter().sum::<f64>() / ious.len() as f64)
+        }
     );
     s
 }

@@ -100,30 +100,62 @@ impl Scenario {
         })?;
         let dir = path.parent().unwrap_or(Path::new("."));
         if file.robots.is_empty() {
-            return Err(Error::invalid(path, "robots", "at least one robot (a folder under robots_dir)"));
+            return Err(Error::invalid(
+                path,
+                "robots",
+                "at least one robot (a folder under robots_dir)",
+            ));
         }
         if file.placements == 0 {
-            return Err(Error::invalid(path, "placements", "a positive number of seeded placements"));
+            return Err(Error::invalid(
+                path,
+                "placements",
+                "a positive number of seeded placements",
+            ));
         }
         if file.prompt_forms.is_empty() {
-            return Err(Error::invalid(path, "prompt_forms", "at least one of \"{part}\", \"{part} of a {object}\""));
+            return Err(Error::invalid(
+                path,
+                "prompt_forms",
+                "at least one of \"{part}\", \"{part} of a {object}\"",
+            ));
         }
         if file.objects.is_empty() {
-            return Err(Error::invalid(path, "objects", "at least one [[objects]] entry"));
+            return Err(Error::invalid(
+                path,
+                "objects",
+                "at least one [[objects]] entry",
+            ));
         }
         let layout = Layout::load(&dir.join(&file.layout))?;
         let mut objects = BTreeMap::new();
         for (i, entry) in file.objects.iter().enumerate() {
-            let object_path = dir.join(&file.objects_dir).join(format!("{}.toml", entry.name));
+            let object_path = dir
+                .join(&file.objects_dir)
+                .join(format!("{}.toml", entry.name));
             if !object_path.exists() {
-                return Err(Error::invalid(path, format!("objects[{i}].name"), format!("an object file; {} does not exist", object_path.display())));
+                return Err(Error::invalid(
+                    path,
+                    format!("objects[{i}].name"),
+                    format!("an object file; {} does not exist", object_path.display()),
+                ));
             }
             let object = ObjectSpec::load(&object_path)?;
             if resolve_part(&object, &entry.part).is_none() {
                 return Err(Error::invalid(
                     path,
                     format!("objects[{i}].part"),
-                    format!("a part of {} ({}), not `{}`", entry.name, object.parts.iter().map(|p| p.name.as_str()).collect::<Vec<_>>().join(", "), entry.part),
+                    format!(
+                        "a part of {} ({}), not `{}`",
+                        entry.name,
+                        object
+                            .parts
+                            .iter()
+                            .map(|p| p.name.as_str())
+                            .collect::<Vec<_>>()
+                            .join(", "),
+                        entry.part
+                    ),
                 ));
             }
             objects.insert(entry.name.clone(), object);
@@ -132,9 +164,19 @@ impl Scenario {
         for (i, name) in file.robots.iter().enumerate() {
             let robot_dir = dir.join(&file.robots_dir).join(name);
             if !robot_dir.join("robot.toml").exists() {
-                return Err(Error::invalid(path, format!("robots[{i}]"), format!("a robot folder with robot.toml; {} has none", robot_dir.display())));
+                return Err(Error::invalid(
+                    path,
+                    format!("robots[{i}]"),
+                    format!(
+                        "a robot folder with robot.toml; {} has none",
+                        robot_dir.display()
+                    ),
+                ));
             }
-            rigs.insert(name.clone(), RobotRig::new(Robot::load(&robot_dir)?, &layout)?);
+            rigs.insert(
+                name.clone(),
+                RobotRig::new(Robot::load(&robot_dir)?, &layout)?,
+            );
         }
         let mut specs = Vec::new();
         let seed = file.seed.to_string();
@@ -145,9 +187,17 @@ impl Scenario {
                     for placement in 0..file.placements {
                         let p = placement.to_string();
                         let placement_seed = derive_seed(&[&seed, &entry.name, &p]);
-                        let episode_seed = derive_seed(&[&seed, &entry.name, robot, &p, form.label()]);
+                        let episode_seed =
+                            derive_seed(&[&seed, &entry.name, robot, &p, form.label()]);
                         specs.push(EpisodeSpec {
-                            episode_id: format!("{}-{}-{}-{}-p{}", entry.name, entry.part.replace(' ', "_"), robot, form.label(), placement),
+                            episode_id: format!(
+                                "{}-{}-{}-{}-p{}",
+                                entry.name,
+                                entry.part.replace(' ', "_"),
+                                robot,
+                                form.label(),
+                                placement
+                            ),
                             scenario: file.name.clone(),
                             object: entry.name.clone(),
                             part: entry.part.clone(),
@@ -180,19 +230,32 @@ impl Scenario {
     }
 
     pub fn run_one(&self, spec: &EpisodeSpec) -> EpisodeRecord {
-        run_episode(spec, &self.rigs[&spec.robot], &self.layout, &self.objects[&spec.object], &self.settings)
+        run_episode(
+            spec,
+            &self.rigs[&spec.robot],
+            &self.layout,
+            &self.objects[&spec.object],
+            &self.settings,
+        )
     }
 
     /// Runs every episode (in parallel on the current rayon pool), appending each finished record to
     /// `episodes` as one flushed JSON line. `on_done` is called after each episode (progress display).
     /// Returns the records in scenario order.
-    pub fn run(&self, episodes: &Path, on_done: impl Fn(&EpisodeRecord) + Sync) -> Result<Vec<EpisodeRecord>> {
+    pub fn run(
+        &self,
+        episodes: &Path,
+        on_done: impl Fn(&EpisodeRecord) + Sync,
+    ) -> Result<Vec<EpisodeRecord>> {
         // A run directory holds one run: never append to someone else's episodes.
         let file = std::fs::OpenOptions::new()
             .create_new(true)
             .write(true)
             .open(episodes)
-            .map_err(|source| Error::Write { path: episodes.to_path_buf(), source })?;
+            .map_err(|source| Error::Write {
+                path: episodes.to_path_buf(),
+                source,
+            })?;
         let writer = Mutex::new(std::io::BufWriter::new(file));
         let records: Vec<Result<EpisodeRecord>> = self
             .specs
@@ -203,7 +266,10 @@ impl Scenario {
                 let mut w = writer.lock().unwrap_or_else(|p| p.into_inner());
                 writeln!(w, "{line}")
                     .and_then(|_| w.flush())
-                    .map_err(|source| Error::Write { path: episodes.to_path_buf(), source })?;
+                    .map_err(|source| Error::Write {
+                        path: episodes.to_path_buf(),
+                        source,
+                    })?;
                 drop(w);
                 on_done(&rec);
                 Ok(rec)

@@ -104,14 +104,26 @@ pub struct Verdict {
 
 /// The physical verdict. `finger_links` are the links whose contacts count as finger contacts; each of
 /// the first two must touch the target part for a grasp to count as opposing.
-pub fn judge(trace: &ExecutionTrace, target_part: usize, finger_links: &[usize], settings: &ScoreSettings) -> Verdict {
+pub fn judge(
+    trace: &ExecutionTrace,
+    target_part: usize,
+    finger_links: &[usize],
+    settings: &ScoreSettings,
+) -> Verdict {
     let lifted = trace.rise_end >= settings.min_rise && trace.hold_slip <= settings.max_hold_slip;
     let off_part = trace.hold_contacts.iter().any(|c| c.part != target_part);
     let fingers_on_part = finger_links
         .iter()
-        .filter(|&&l| trace.hold_contacts.iter().any(|c| c.robot_link == l && c.part == target_part))
+        .filter(|&&l| {
+            trace
+                .hold_contacts
+                .iter()
+                .any(|c| c.robot_link == l && c.part == target_part)
+        })
         .count();
-    let on_part = !trace.hold_contacts.is_empty() && !off_part && fingers_on_part >= 2.min(finger_links.len());
+    let on_part = !trace.hold_contacts.is_empty()
+        && !off_part
+        && fingers_on_part >= 2.min(finger_links.len());
     let failure = if !lifted {
         if trace.approach_push > settings.max_approach_push {
             Some(FailureReason::Collision)
@@ -126,7 +138,11 @@ pub fn judge(trace: &ExecutionTrace, target_part: usize, finger_links: &[usize],
     } else {
         None
     };
-    Verdict { lifted, on_part, failure }
+    Verdict {
+        lifted,
+        on_part,
+        failure,
+    }
 }
 
 #[cfg(test)]
@@ -153,7 +169,14 @@ mod tests {
             ..Default::default()
         };
         let v = judge(&t, 1, &[10, 11], &ScoreSettings::default());
-        assert_eq!(v, Verdict { lifted: true, on_part: true, failure: None });
+        assert_eq!(
+            v,
+            Verdict {
+                lifted: true,
+                on_part: true,
+                failure: None
+            }
+        );
     }
 
     #[test]
@@ -163,7 +186,10 @@ mod tests {
             hold_contacts: vec![contact(10, 1), contact(11, 0)],
             ..Default::default()
         };
-        assert_eq!(judge(&t, 1, &[10, 11], &ScoreSettings::default()).failure, Some(FailureReason::WrongPart));
+        assert_eq!(
+            judge(&t, 1, &[10, 11], &ScoreSettings::default()).failure,
+            Some(FailureReason::WrongPart)
+        );
     }
 
     #[test]
@@ -182,20 +208,32 @@ mod tests {
     #[test]
     fn object_left_on_table_slipped_or_knocked() {
         let t = ExecutionTrace::default();
-        assert_eq!(judge(&t, 0, &[1, 2], &ScoreSettings::default()).failure, Some(FailureReason::Slipped));
+        assert_eq!(
+            judge(&t, 0, &[1, 2], &ScoreSettings::default()).failure,
+            Some(FailureReason::Slipped)
+        );
         let t = ExecutionTrace {
             approach_push: 0.05,
             ..Default::default()
         };
-        assert_eq!(judge(&t, 0, &[1, 2], &ScoreSettings::default()).failure, Some(FailureReason::Collision));
+        assert_eq!(
+            judge(&t, 0, &[1, 2], &ScoreSettings::default()).failure,
+            Some(FailureReason::Collision)
+        );
     }
 
     #[test]
     fn iou_counts_observed_points() {
-        let mask = PartMask { mask: vec![true, true, false, false] };
-        let truth = GroundTruth { part_of_point: vec![Some(1), None, Some(1), Some(0)] };
+        let mask = PartMask {
+            mask: vec![true, true, false, false],
+        };
+        let truth = GroundTruth {
+            part_of_point: vec![Some(1), None, Some(1), Some(0)],
+        };
         assert_eq!(segmentation_iou(&mask, &truth, 1), Some(1.0 / 3.0));
-        let none = PartMask { mask: vec![false; 4] };
+        let none = PartMask {
+            mask: vec![false; 4],
+        };
         assert_eq!(segmentation_iou(&none, &truth, 5), None);
     }
 }

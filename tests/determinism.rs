@@ -8,16 +8,25 @@ use serde_json::Value;
 /// A record without its wall-clock fields (those ending in `_ms`).
 fn strip_wall_clock(line: &str) -> Value {
     let mut v: Value = serde_json::from_str(line).unwrap();
-    v.as_object_mut().unwrap().retain(|k, _| !k.ends_with("_ms"));
+    v.as_object_mut()
+        .unwrap()
+        .retain(|k, _| !k.ends_with("_ms"));
     v
 }
 
 fn run_in_pool(scenario: &Scenario, threads: usize, dir: &std::path::Path) -> Vec<Value> {
     let episodes = dir.join("episodes.jsonl");
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
     pool.install(|| scenario.run(&episodes, |_| {})).unwrap();
     // Lines are written in completion order; compare them keyed by episode id.
-    let mut lines: Vec<Value> = std::fs::read_to_string(&episodes).unwrap().lines().map(strip_wall_clock).collect();
+    let mut lines: Vec<Value> = std::fs::read_to_string(&episodes)
+        .unwrap()
+        .lines()
+        .map(strip_wall_clock)
+        .collect();
     lines.sort_by(|a, b| a["episode_id"].as_str().cmp(&b["episode_id"].as_str()));
     lines
 }
@@ -34,7 +43,10 @@ fn two_runs_give_identical_episodes_across_thread_counts() {
     assert_eq!(one.len(), 3);
     assert_eq!(one, two);
     // The runs did real work: physics time advanced and grasps were attempted.
-    assert!(one.iter().all(|r| r["sim_time_s"].as_f64().unwrap() > 1.0), "{one:?}");
+    assert!(
+        one.iter().all(|r| r["sim_time_s"].as_f64().unwrap() > 1.0),
+        "{one:?}"
+    );
 }
 
 #[test]
@@ -56,8 +68,15 @@ fn episode_seeds_do_not_depend_on_other_objects() {
     std::fs::write(&path, with_paths).unwrap();
     let trimmed = Scenario::load(&path).unwrap();
     for spec in &trimmed.specs {
-        let same = scenario.specs.iter().find(|s| s.episode_id == spec.episode_id).unwrap();
-        assert_eq!((same.seed, same.placement_seed), (spec.seed, spec.placement_seed));
+        let same = scenario
+            .specs
+            .iter()
+            .find(|s| s.episode_id == spec.episode_id)
+            .unwrap();
+        assert_eq!(
+            (same.seed, same.placement_seed),
+            (spec.seed, spec.placement_seed)
+        );
     }
     assert_eq!(trimmed.specs.len(), 10);
 }

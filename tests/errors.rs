@@ -16,8 +16,14 @@ fn assets(dir: &Path) {
     for (from, to) in [
         ("scenes/tabletop.toml", "scenes/tabletop.toml"),
         ("scenes/objects/mug.toml", "scenes/objects/mug.toml"),
-        ("robots/franka_panda/robot.toml", "robots/franka_panda/robot.toml"),
-        ("robots/franka_panda/panda.urdf", "robots/franka_panda/panda.urdf"),
+        (
+            "robots/franka_panda/robot.toml",
+            "robots/franka_panda/robot.toml",
+        ),
+        (
+            "robots/franka_panda/panda.urdf",
+            "robots/franka_panda/panda.urdf",
+        ),
     ] {
         let text = std::fs::read_to_string(root.join(from)).unwrap();
         common::write(dir, to, &text);
@@ -35,7 +41,9 @@ part = "handle"
 
 fn scenario_error(dir: &Path, text: &str) -> (String, Error) {
     let path = common::write(dir, "scenarios/t.toml", text);
-    let err = Scenario::load(&path).err().expect("scenario must be rejected");
+    let err = Scenario::load(&path)
+        .err()
+        .expect("scenario must be rejected");
     (err.to_string(), err)
 }
 
@@ -45,16 +53,26 @@ fn well_formed_scenario_loads() {
     assets(dir.path());
     let path = common::write(dir.path(), "scenarios/t.toml", GOOD_SCENARIO);
     let s = Scenario::load(&path).unwrap();
-    assert_eq!(s.specs.len(), 2, "one object × two prompt forms × one placement");
+    assert_eq!(
+        s.specs.len(),
+        2,
+        "one object × two prompt forms × one placement"
+    );
 }
 
 #[test]
 fn scenario_with_wrong_type_names_file_and_field() {
     let dir = tempfile::tempdir().unwrap();
     assets(dir.path());
-    let (msg, err) = scenario_error(dir.path(), &GOOD_SCENARIO.replace("placements = 1", "placements = \"many\""));
+    let (msg, err) = scenario_error(
+        dir.path(),
+        &GOOD_SCENARIO.replace("placements = 1", "placements = \"many\""),
+    );
     assert!(matches!(err, Error::Toml { .. }), "{err:?}");
-    assert!(msg.contains("t.toml") && msg.contains("placements"), "{msg}");
+    assert!(
+        msg.contains("t.toml") && msg.contains("placements"),
+        "{msg}"
+    );
 }
 
 #[test]
@@ -69,29 +87,57 @@ fn scenario_with_missing_field_names_it() {
 fn scenario_naming_unknown_object_or_part_is_rejected() {
     let dir = tempfile::tempdir().unwrap();
     assets(dir.path());
-    let (msg, err) = scenario_error(dir.path(), &GOOD_SCENARIO.replace("name = \"mug\"", "name = \"teapot\""));
-    assert!(matches!(&err, Error::InvalidField { field, .. } if field == "objects[0].name"), "{err:?}");
+    let (msg, err) = scenario_error(
+        dir.path(),
+        &GOOD_SCENARIO.replace("name = \"mug\"", "name = \"teapot\""),
+    );
+    assert!(
+        matches!(&err, Error::InvalidField { field, .. } if field == "objects[0].name"),
+        "{err:?}"
+    );
     assert!(msg.contains("teapot.toml"), "{msg}");
-    let (msg, err) = scenario_error(dir.path(), &GOOD_SCENARIO.replace("part = \"handle\"", "part = \"spout\""));
-    assert!(matches!(&err, Error::InvalidField { field, .. } if field == "objects[0].part"), "{err:?}");
-    assert!(msg.contains("body") && msg.contains("spout"), "lists the real parts: {msg}");
+    let (msg, err) = scenario_error(
+        dir.path(),
+        &GOOD_SCENARIO.replace("part = \"handle\"", "part = \"spout\""),
+    );
+    assert!(
+        matches!(&err, Error::InvalidField { field, .. } if field == "objects[0].part"),
+        "{err:?}"
+    );
+    assert!(
+        msg.contains("body") && msg.contains("spout"),
+        "lists the real parts: {msg}"
+    );
 }
 
 #[test]
 fn scenario_with_zero_placements_or_unknown_robot_is_rejected() {
     let dir = tempfile::tempdir().unwrap();
     assets(dir.path());
-    let (_, err) = scenario_error(dir.path(), &GOOD_SCENARIO.replace("placements = 1", "placements = 0"));
-    assert!(matches!(&err, Error::InvalidField { field, .. } if field == "placements"), "{err:?}");
+    let (_, err) = scenario_error(
+        dir.path(),
+        &GOOD_SCENARIO.replace("placements = 1", "placements = 0"),
+    );
+    assert!(
+        matches!(&err, Error::InvalidField { field, .. } if field == "placements"),
+        "{err:?}"
+    );
     let (_, err) = scenario_error(dir.path(), &GOOD_SCENARIO.replace("franka_panda", "kuka"));
-    assert!(matches!(&err, Error::InvalidField { field, .. } if field == "robots[0]"), "{err:?}");
+    assert!(
+        matches!(&err, Error::InvalidField { field, .. } if field == "robots[0]"),
+        "{err:?}"
+    );
 }
 
 #[test]
 fn urdf_that_is_not_xml_names_the_file() {
     let dir = tempfile::tempdir().unwrap();
     assets(dir.path());
-    common::write(dir.path(), "robots/franka_panda/panda.urdf", "<robot name='x'><link name='a'>");
+    common::write(
+        dir.path(),
+        "robots/franka_panda/panda.urdf",
+        "<robot name='x'><link name='a'>",
+    );
     let err = Robot::load(&dir.path().join("robots/franka_panda")).unwrap_err();
     let msg = err.to_string();
     assert!(matches!(err, Error::Urdf { .. }), "{err:?}");
@@ -106,11 +152,16 @@ fn urdf_joint_with_missing_link_names_the_joint() {
     common::write(
         dir.path(),
         "robots/franka_panda/panda.urdf",
-        &urdf.replace("<parent link=\"panda_link3\"/>", "<parent link=\"panda_link33\"/>"),
+        &urdf.replace(
+            "<parent link=\"panda_link3\"/>",
+            "<parent link=\"panda_link33\"/>",
+        ),
     );
     let err = Robot::load(&dir.path().join("robots/franka_panda")).unwrap_err();
     match &err {
-        Error::Urdf { element, message, .. } => {
+        Error::Urdf {
+            element, message, ..
+        } => {
             assert_eq!(element, "joint[@name=panda_joint4]");
             assert!(message.contains("panda_link33"), "{message}");
         }
@@ -123,9 +174,19 @@ fn urdf_with_inverted_limits_names_the_limit() {
     let dir = tempfile::tempdir().unwrap();
     assets(dir.path());
     let urdf = std::fs::read_to_string(dir.path().join("robots/franka_panda/panda.urdf")).unwrap();
-    common::write(dir.path(), "robots/franka_panda/panda.urdf", &urdf.replace("lower=\"-1.7628\" upper=\"1.7628\"", "lower=\"1.7628\" upper=\"-1.7628\""));
+    common::write(
+        dir.path(),
+        "robots/franka_panda/panda.urdf",
+        &urdf.replace(
+            "lower=\"-1.7628\" upper=\"1.7628\"",
+            "lower=\"1.7628\" upper=\"-1.7628\"",
+        ),
+    );
     let err = Robot::load(&dir.path().join("robots/franka_panda")).unwrap_err();
-    assert!(matches!(&err, Error::Urdf { element, .. } if element == "joint[@name=panda_joint2]/limit"), "{err:?}");
+    assert!(
+        matches!(&err, Error::Urdf { element, .. } if element == "joint[@name=panda_joint2]/limit"),
+        "{err:?}"
+    );
 }
 
 #[test]
@@ -133,17 +194,28 @@ fn robot_config_with_wrong_home_length_names_the_field() {
     let dir = tempfile::tempdir().unwrap();
     assets(dir.path());
     let toml = std::fs::read_to_string(dir.path().join("robots/franka_panda/robot.toml")).unwrap();
-    let home_line = toml.lines().find(|l| l.starts_with("home = ")).unwrap().to_string();
-    common::write(dir.path(), "robots/franka_panda/robot.toml", &toml.replace(&home_line, "home = [0.0, 0.0]"));
+    let home_line = toml
+        .lines()
+        .find(|l| l.starts_with("home = "))
+        .unwrap()
+        .to_string();
+    common::write(
+        dir.path(),
+        "robots/franka_panda/robot.toml",
+        &toml.replace(&home_line, "home = [0.0, 0.0]"),
+    );
     let err = Robot::load(&dir.path().join("robots/franka_panda")).unwrap_err();
-    assert!(matches!(&err, Error::InvalidField { field, .. } if field == "home"), "{err:?}");
+    assert!(
+        matches!(&err, Error::InvalidField { field, .. } if field == "home"),
+        "{err:?}"
+    );
     assert!(err.to_string().contains("robot.toml"));
 }
 
 fn object_error(text: &str) -> Error {
     let dir = tempfile::tempdir().unwrap();
     let path = common::write(dir.path(), "thing.toml", text);
-    ObjectSpec::load(&path).err().expect("object must be rejected")
+    ObjectSpec::load(&path).expect_err("object must be rejected")
 }
 
 const OBJECT_HEAD: &str = "name = \"thing\"\ncategory = \"thing\"\nfriction = 0.5\n";
@@ -153,14 +225,22 @@ fn object_with_bad_shape_names_part_and_shape() {
     let err = object_error(&format!(
         "{OBJECT_HEAD}[[parts]]\nname = \"a\"\nmass = 0.1\nshapes = [{{ type = \"sphere\", radius = -0.01 }}]\n"
     ));
-    assert!(matches!(&err, Error::InvalidField { field, .. } if field == "parts[0].shapes[0]"), "{err:?}");
+    assert!(
+        matches!(&err, Error::InvalidField { field, .. } if field == "parts[0].shapes[0]"),
+        "{err:?}"
+    );
     assert!(err.to_string().contains("thing.toml"));
 }
 
 #[test]
 fn object_with_unknown_shape_type_or_no_parts_is_rejected() {
-    let err = object_error(&format!("{OBJECT_HEAD}[[parts]]\nname = \"a\"\nmass = 0.1\nshapes = [{{ type = \"torus\" }}]\n"));
-    assert!(matches!(err, Error::Toml { .. }) && err.to_string().contains("torus"), "{err}");
+    let err = object_error(&format!(
+        "{OBJECT_HEAD}[[parts]]\nname = \"a\"\nmass = 0.1\nshapes = [{{ type = \"torus\" }}]\n"
+    ));
+    assert!(
+        matches!(err, Error::Toml { .. }) && err.to_string().contains("torus"),
+        "{err}"
+    );
     let err = object_error(OBJECT_HEAD);
     assert!(err.to_string().contains("parts"), "{err}");
 }
@@ -170,7 +250,10 @@ fn object_part_needs_exactly_one_of_mass_or_density() {
     let err = object_error(&format!(
         "{OBJECT_HEAD}[[parts]]\nname = \"a\"\nmass = 0.1\ndensity = 500.0\nshapes = [{{ type = \"sphere\", radius = 0.01 }}]\n"
     ));
-    assert!(matches!(&err, Error::InvalidField { field, .. } if field == "parts[0].mass"), "{err:?}");
+    assert!(
+        matches!(&err, Error::InvalidField { field, .. } if field == "parts[0].mass"),
+        "{err:?}"
+    );
 }
 
 #[test]
@@ -178,13 +261,19 @@ fn mesh_with_out_of_range_index_is_rejected() {
     let err = object_error(&format!(
         "{OBJECT_HEAD}[[parts]]\nname = \"a\"\nmass = 0.1\nshapes = [{{ type = \"triangle_mesh\", vertices = [[0,0,0],[1,0,0],[0,1,0]], triangles = [[0,1,7]] }}]\n"
     ));
-    assert!(matches!(&err, Error::InvalidField { field, expected, .. } if field == "parts[0].shapes[0]" && expected.contains("indexes past")), "{err:?}");
+    assert!(
+        matches!(&err, Error::InvalidField { field, expected, .. } if field == "parts[0].shapes[0]" && expected.contains("indexes past")),
+        "{err:?}"
+    );
 }
 
 #[test]
 fn malformed_prompts_are_errors_not_empty_masks() {
     for p in ["", "   ", "of a mug", "handle of", "the"] {
-        assert!(matches!(Prompt::parse(p), Err(Error::Prompt { .. })), "{p:?} should be rejected");
+        assert!(
+            matches!(Prompt::parse(p), Err(Error::Prompt { .. })),
+            "{p:?} should be rejected"
+        );
     }
 }
 
@@ -193,13 +282,30 @@ fn oracle_rejects_unknown_parts_and_other_objects() {
     use partgrasp::segment::{OracleSegmenter, PartSegmenter};
     use partgrasp::sensor::{GroundTruth, PointCloud};
     let mug = common::object("mug");
-    let truth = GroundTruth { part_of_point: vec![Some(0), Some(1)] };
-    let cloud = PointCloud { points: vec![nalgebra::Point3::origin(); 2] };
+    let truth = GroundTruth {
+        part_of_point: vec![Some(0), Some(1)],
+    };
+    let cloud = PointCloud {
+        points: vec![nalgebra::Point3::origin(); 2],
+    };
     let oracle = OracleSegmenter::new(&mug, &truth);
-    let err = oracle.segment(&cloud, &Prompt::parse("spout").unwrap()).unwrap_err();
-    assert!(err.to_string().contains("spout") && err.to_string().contains("handle"), "{err}");
-    let err = oracle.segment(&cloud, &Prompt::parse("handle of a kettle").unwrap()).unwrap_err();
+    let err = oracle
+        .segment(&cloud, &Prompt::parse("spout").unwrap())
+        .unwrap_err();
+    assert!(
+        err.to_string().contains("spout") && err.to_string().contains("handle"),
+        "{err}"
+    );
+    let err = oracle
+        .segment(&cloud, &Prompt::parse("handle of a kettle").unwrap())
+        .unwrap_err();
     assert!(err.to_string().contains("kettle"), "{err}");
-    let mask = oracle.segment(&cloud, &Prompt::parse("Grip of the coffee mug").unwrap()).unwrap();
-    assert_eq!(mask.mask, vec![false, true], "synonyms resolve case-insensitively");
+    let mask = oracle
+        .segment(&cloud, &Prompt::parse("Grip of the coffee mug").unwrap())
+        .unwrap();
+    assert_eq!(
+        mask.mask,
+        vec![false, true],
+        "synonyms resolve case-insensitively"
+    );
 }

@@ -4,7 +4,9 @@
 mod common;
 
 use nalgebra::{Point3, Vector3};
-use partgrasp::grasp::{AntipodalGenerator, AntipodalSettings, GraspGenerator, GraspRequest, GripperModel};
+use partgrasp::grasp::{
+    AntipodalGenerator, AntipodalSettings, GraspGenerator, GraspRequest, GripperModel,
+};
 use partgrasp::segment::PartMask;
 use partgrasp::sensor::PointCloud;
 
@@ -19,7 +21,11 @@ fn lying_cylinder(radius: f64, length: f64) -> Vec<Point3<f64>> {
         let x = 0.5 - length / 2.0 + i as f64 * 0.0025;
         for k in 0..=n_around {
             let a = std::f64::consts::PI * k as f64 / n_around as f64; // 0..π: the visible upper half
-            pts.push(Point3::new(x, radius * a.cos(), TABLE + radius + radius * a.sin()));
+            pts.push(Point3::new(
+                x,
+                radius * a.cos(),
+                TABLE + radius + radius * a.sin(),
+            ));
         }
     }
     pts
@@ -27,7 +33,10 @@ fn lying_cylinder(radius: f64, length: f64) -> Vec<Point3<f64>> {
 
 fn generator() -> AntipodalGenerator {
     let rig = common::panda_rig(&common::layout());
-    AntipodalGenerator::new(GripperModel::from_robot(&rig.robot), AntipodalSettings::default())
+    AntipodalGenerator::new(
+        GripperModel::from_robot(&rig.robot),
+        AntipodalSettings::default(),
+    )
 }
 
 fn generate(points: Vec<Point3<f64>>, mask: Vec<bool>) -> Vec<partgrasp::grasp::GraspCandidate> {
@@ -49,9 +58,15 @@ fn gripper_model_pads_open_to_the_commanded_width() {
     assert_eq!(g.fingers.len(), 2);
     for f in &g.fingers {
         assert_eq!(f.pads.len(), 1);
-        let (a, b) = (f.pads[0].min.dot(&f.opening_direction), f.pads[0].max.dot(&f.opening_direction));
+        let (a, b) = (
+            f.pads[0].min.dot(&f.opening_direction),
+            f.pads[0].max.dot(&f.opening_direction),
+        );
         let inner = a.min(b);
-        assert!(inner.abs() < 1e-6, "pad inner face at {inner} from the centre plane at zero opening");
+        assert!(
+            inner.abs() < 1e-6,
+            "pad inner face at {inner} from the centre plane at zero opening"
+        );
         // Pads straddle the TCP along the approach.
         assert!(f.pads[0].min.z < 0.0 && f.pads[0].max.z > 0.0);
     }
@@ -67,8 +82,14 @@ fn pinches_a_lying_handle_across_its_axis_from_above() {
     let r = best.world_from_tcp.rotation;
     let closing = r * Vector3::y();
     let approach = r * Vector3::z();
-    assert!(closing.x.abs() < 0.2, "closing axis {closing:?} should cross the handle");
-    assert!(approach.z < -0.7, "approach {approach:?} should come from above");
+    assert!(
+        closing.x.abs() < 0.2,
+        "closing axis {closing:?} should cross the handle"
+    );
+    assert!(
+        approach.z < -0.7,
+        "approach {approach:?} should come from above"
+    );
     let t = best.world_from_tcp.translation.vector;
     let off_axis = ((t.y).powi(2) + (t.z - (TABLE + 0.014)).powi(2)).sqrt();
     assert!(off_axis < 0.015, "TCP {off_axis} m from the handle axis");
@@ -83,28 +104,45 @@ fn no_grasp_when_unmasked_walls_leave_no_room_for_the_fingers() {
     for i in 0..80 {
         for k in 0..20 {
             for side in [-1.0, 1.0] {
-                pts.push(Point3::new(0.4 + i as f64 * 0.0025, side * 0.019, TABLE + 0.004 + k as f64 * 0.0025));
+                pts.push(Point3::new(
+                    0.4 + i as f64 * 0.0025,
+                    side * 0.019,
+                    TABLE + 0.004 + k as f64 * 0.0025,
+                ));
             }
         }
     }
     let mask = (0..pts.len()).map(|i| i < n_part).collect();
     let grasps = generate(pts, mask);
-    assert!(grasps.is_empty(), "{} grasps put a finger into the walls", grasps.len());
+    assert!(
+        grasps.is_empty(),
+        "{} grasps put a finger into the walls",
+        grasps.len()
+    );
 }
 
 #[test]
 fn no_grasp_that_puts_fingers_through_the_table() {
     // A 12 mm rod: graspable when held 3 cm above the table, but lying on the table, pads centred on it
     // would need the fingertips below the table top.
-    let raised: Vec<Point3<f64>> = lying_cylinder(0.006, 0.15).into_iter().map(|p| p + Vector3::z() * 0.03).collect();
+    let raised: Vec<Point3<f64>> = lying_cylinder(0.006, 0.15)
+        .into_iter()
+        .map(|p| p + Vector3::z() * 0.03)
+        .collect();
     let n = raised.len();
-    assert!(!generate(raised, vec![true; n]).is_empty(), "a raised rod is graspable");
+    assert!(
+        !generate(raised, vec![true; n]).is_empty(),
+        "a raised rod is graspable"
+    );
     let lying = lying_cylinder(0.006, 0.15);
     let n = lying.len();
     for g in generate(lying, vec![true; n]) {
         let tcp_z = g.world_from_tcp.translation.z;
         let approach = g.world_from_tcp.rotation * Vector3::z();
         // Fingertips reach ~9 mm past the TCP along the approach.
-        assert!(tcp_z + 0.009 * approach.z > TABLE, "grasp at z {tcp_z} reaches through the table");
+        assert!(
+            tcp_z + 0.009 * approach.z > TABLE,
+            "grasp at z {tcp_z} reaches through the table"
+        );
     }
 }

@@ -7,11 +7,17 @@ use partgrasp::physics::{EngineKind, PhysicsSettings};
 use partgrasp::scene::{ObjectSpec, Scene};
 
 /// Object pose after `settle` seconds and after `settle + seconds`, with the robot holding its home pose.
-fn simulate(scene: &Scene, settle: f64, seconds: f64) -> (nalgebra::Isometry3<f64>, nalgebra::Isometry3<f64>) {
+fn simulate(
+    scene: &Scene,
+    settle: f64,
+    seconds: f64,
+) -> (nalgebra::Isometry3<f64>, nalgebra::Isometry3<f64>) {
     let layout = &scene.layout;
     let rig = common::panda_rig(layout);
     let robot = &rig.robot;
-    let mut engine = EngineKind::Rapier.build(scene, robot, &robot.home, &PhysicsSettings::default()).unwrap();
+    let mut engine = EngineKind::Rapier
+        .build(scene, robot, &robot.home, &PhysicsSettings::default())
+        .unwrap();
     let dt = engine.dt();
     for _ in 0..(settle / dt).round() as usize {
         engine.step().unwrap();
@@ -42,14 +48,25 @@ shapes = [{ type = "box", half_extents = [0.03, 0.02, 0.025] }]
     let layout = common::layout();
     let top = layout.table.top_height;
     let scene = Scene {
-        world_from_object: nalgebra::Isometry3::from_parts(Translation3::new(0.5, 0.0, top + 0.025 + 0.05), UnitQuaternion::identity()),
+        world_from_object: nalgebra::Isometry3::from_parts(
+            Translation3::new(0.5, 0.0, top + 0.025 + 0.05),
+            UnitQuaternion::identity(),
+        ),
         layout,
         object,
     };
     let (_, end) = simulate(&scene, 0.0, 2.0);
     let z = end.translation.z;
-    assert!((z - (top + 0.025)).abs() < 1e-3, "box centre at {z}, expected {}", top + 0.025);
-    assert!(end.rotation.angle() < 0.01, "box tipped by {} rad", end.rotation.angle());
+    assert!(
+        (z - (top + 0.025)).abs() < 1e-3,
+        "box centre at {z}, expected {}",
+        top + 0.025
+    );
+    assert!(
+        end.rotation.angle() < 0.01,
+        "box tipped by {} rad",
+        end.rotation.angle()
+    );
 }
 
 #[test]
@@ -62,7 +79,11 @@ fn objects_left_on_the_table_do_not_drift() {
         let (start, end) = simulate(&scene, 0.5, 2.0);
         let drift = (end.translation.vector - start.translation.vector).norm();
         let turn = (start.rotation.inverse() * end.rotation).angle();
-        println!("{name}: drift {:.4} mm, rotation {:.5} rad over 2 s", drift * 1e3, turn);
+        println!(
+            "{name}: drift {:.4} mm, rotation {:.5} rad over 2 s",
+            drift * 1e3,
+            turn
+        );
         assert!(drift < 1e-3, "{name} drifted {drift} m in 2 s");
         assert!(turn < 0.01, "{name} turned {turn} rad in 2 s");
     }

@@ -5,12 +5,14 @@
 
 use nalgebra::{Point3, Rotation3, Unit, UnitQuaternion, Vector3};
 use rand::seq::SliceRandom;
-use rayon::prelude::*;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::{estimate_normals, GraspCandidate, GraspGenerator, GraspRequest, GripperModel, VoxelGrid};
+use super::{
+    estimate_normals, GraspCandidate, GraspGenerator, GraspRequest, GripperModel, VoxelGrid,
+};
 use crate::math::{rotation_from_zy, Iso};
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -81,7 +83,15 @@ impl AntipodalGenerator {
         AntipodalGenerator { gripper, settings }
     }
 
-    fn pairs(&self, points: &[Point3<f64>], normals: &[Vector3<f64>], masked: &[usize], grid: &VoxelGrid, mask: &[bool], rng: &mut ChaCha8Rng) -> Vec<Pair> {
+    fn pairs(
+        &self,
+        points: &[Point3<f64>],
+        normals: &[Vector3<f64>],
+        masked: &[usize],
+        grid: &VoxelGrid,
+        mask: &[bool],
+        rng: &mut ChaCha8Rng,
+    ) -> Vec<Pair> {
         let cos_cone = (1.0 / (1.0 + self.settings.friction.powi(2))).sqrt(); // cos(atan μ)
         let max_span = self.gripper.max_width - 2.0 * self.settings.clearance;
         let mut firsts = masked.to_vec();
@@ -116,7 +126,8 @@ impl AntipodalGenerator {
         }
         // Many first contacts find the same pinch; keep the best pair per 4 mm centre cell and closing
         // direction (either sign), in first-seen order.
-        let mut cells: std::collections::HashMap<[i64; 6], usize> = std::collections::HashMap::new();
+        let mut cells: std::collections::HashMap<[i64; 6], usize> =
+            std::collections::HashMap::new();
         let mut unique: Vec<Pair> = Vec::new();
         for p in pairs {
             let c = nalgebra::center(&points[p.a], &points[p.b]);
@@ -164,7 +175,10 @@ impl GraspGenerator for AntipodalGenerator {
         }
         let mut rng = ChaCha8Rng::seed_from_u64(req.seed);
         let pairs = self.pairs(points, &normals, &masked, &grid, &req.mask.mask, &mut rng);
-        let centroid = points.iter().fold(Vector3::zeros(), |acc, p| acc + p.coords) / points.len() as f64;
+        let centroid = points
+            .iter()
+            .fold(Vector3::zeros(), |acc, p| acc + p.coords)
+            / points.len() as f64;
         let search_radius = 0.25;
         let cos_cone = (1.0 / (1.0 + s.friction.powi(2))).sqrt();
         let down = -Vector3::z();
@@ -175,7 +189,7 @@ impl GraspGenerator for AntipodalGenerator {
             // Any closing direction inside both friction cones is antipodal; take the most level one
             // (a horizontal closing axis keeps both fingers at one height and loads the pads evenly).
             let line = (pb - pa).normalize();
-            let closing = [0.0, 0.25, 0.5, 0.75, 1.0]
+            let closing = [1.0, 0.75, 0.5, 0.25, 0.0]
                 .iter()
                 .map(|&t| {
                     let flat = Vector3::new(line.x, line.y, 0.0);
@@ -185,8 +199,7 @@ impl GraspGenerator for AntipodalGenerator {
                         (line * (1.0 - t) + flat.normalize() * t).normalize()
                     }
                 })
-                .filter(|u| -normals[pair.a].dot(u) >= cos_cone && normals[pair.b].dot(u) >= cos_cone)
-                .last()
+                .find(|u| -normals[pair.a].dot(u) >= cos_cone && normals[pair.b].dot(u) >= cos_cone)
                 .unwrap_or(line);
             let span = (pb - pa).norm();
             let width = (span + 2.0 * s.clearance).min(self.gripper.max_width);
@@ -212,15 +225,25 @@ impl GraspGenerator for AntipodalGenerator {
                 let rotation: UnitQuaternion<f64> = rotation_from_zy(&approach, &closing);
                 for &depth in &s.depths {
                     let tcp = center + approach * depth;
-                    let world_from_tcp = Iso::from_parts(nalgebra::Translation3::from(tcp.coords), rotation);
-                    if let Some((between, _)) = self.check(&world_from_tcp, width, points, &near, &req.mask.mask, req.table_height, req.view.as_ref()) {
+                    let world_from_tcp =
+                        Iso::from_parts(nalgebra::Translation3::from(tcp.coords), rotation);
+                    if let Some((between, _)) = self.check(
+                        &world_from_tcp,
+                        width,
+                        points,
+                        &near,
+                        &req.mask.mask,
+                        req.table_height,
+                        req.view.as_ref(),
+                    ) {
                         let fill = (between as f64 / 30.0).min(1.0);
                         let vertical = approach.dot(&down);
                         let off_center = (center.coords - centroid).norm();
                         // A horizontal closing axis lets gravity load the pads tangentially and keeps both
                         // fingers at one height: the canonical table-top pinch.
                         let level = 1.0 - closing.z.abs();
-                        let score = pair.quality + 0.5 * fill + 0.6 * vertical + 0.6 * level - 2.0 * off_center;
+                        let score = pair.quality + 0.5 * fill + 0.6 * vertical + 0.6 * level
+                            - 2.0 * off_center;
                         out.push(GraspCandidate {
                             world_from_tcp,
                             width,
@@ -233,16 +256,26 @@ impl GraspGenerator for AntipodalGenerator {
             out
         };
         // Pairs are independent: evaluate them in parallel, keeping their (seeded) order.
-        let mut out: Vec<GraspCandidate> = pairs.par_iter().map(evaluate).collect::<Vec<_>>().into_iter().flatten().collect();
+        let mut out: Vec<GraspCandidate> = pairs
+            .par_iter()
+            .map(evaluate)
+            .collect::<Vec<_>>()
+            .into_iter()
+            .flatten()
+            .collect();
         // Best first; ties broken by generation order, which is seeded, so the ranking is deterministic.
         out.sort_by(|a, b| b.score.total_cmp(&a.score));
         let mut kept: Vec<GraspCandidate> = Vec::new();
         for c in out {
             let duplicate = kept.iter().any(|k| {
-                let dp = (k.world_from_tcp.translation.vector - c.world_from_tcp.translation.vector).norm();
+                let dp = (k.world_from_tcp.translation.vector
+                    - c.world_from_tcp.translation.vector)
+                    .norm();
                 let dz = k.world_from_tcp.rotation * Vector3::z();
                 let cz = c.world_from_tcp.rotation * Vector3::z();
-                let dy = (k.world_from_tcp.rotation * Vector3::y()).dot(&(c.world_from_tcp.rotation * Vector3::y())).abs();
+                let dy = (k.world_from_tcp.rotation * Vector3::y())
+                    .dot(&(c.world_from_tcp.rotation * Vector3::y()))
+                    .abs();
                 dp < 0.01 && dz.dot(&cz) > 0.94 && dy > 0.94
             });
             if !duplicate {
@@ -260,23 +293,42 @@ impl AntipodalGenerator {
     /// Collision and content check of one grasp. Returns (part points between the pads, other points
     /// between the pads) when the gripper, swept along the approach, touches neither cloud nor table.
     #[allow(clippy::too_many_arguments)]
-    fn check(&self, world_from_tcp: &Iso, width: f64, points: &[Point3<f64>], near: &[usize], mask: &[bool], table_height: f64, view: Option<&super::View>) -> Option<(usize, usize)> {
+    fn check(
+        &self,
+        world_from_tcp: &Iso,
+        width: f64,
+        points: &[Point3<f64>],
+        near: &[usize],
+        mask: &[bool],
+        table_height: f64,
+        view: Option<&super::View>,
+    ) -> Option<(usize, usize)> {
         let s = &self.settings;
         let g = &self.gripper;
         let tcp_from_world = world_from_tcp.inverse();
-        let swept_palm: Vec<_> = g.palm.iter().map(|b| b.swept_back(s.approach_distance)).collect();
+        let swept_palm: Vec<_> = g
+            .palm
+            .iter()
+            .map(|b| b.swept_back(s.approach_distance))
+            .collect();
         let mut finger_boxes = Vec::new();
         let mut fingers_at_grasp = Vec::new();
         let mut pads = Vec::new();
         for f in &g.fingers {
             let shift = f.opening_direction * (width / 2.0);
-            finger_boxes.extend(f.boxes.iter().map(|b| b.shifted(shift).swept_back(s.approach_distance)));
+            finger_boxes.extend(
+                f.boxes
+                    .iter()
+                    .map(|b| b.shifted(shift).swept_back(s.approach_distance)),
+            );
             fingers_at_grasp.extend(f.boxes.iter().map(|b| b.shifted(shift)));
             pads.extend(f.pads.iter().map(|b| b.shifted(shift)));
         }
         // Table: every corner of every swept box above the table top.
         for b in swept_palm.iter().chain(&finger_boxes) {
-            if b.corners().any(|c| (world_from_tcp * Point3::from(c)).z < table_height + s.table_clearance) {
+            if b.corners()
+                .any(|c| (world_from_tcp * Point3::from(c)).z < table_height + s.table_clearance)
+            {
                 return None;
             }
         }
@@ -287,10 +339,17 @@ impl AntipodalGenerator {
                 let shift = f.opening_direction * (width / 2.0);
                 for b in f.boxes.iter().map(|b| b.shifted(shift)) {
                     for k in 0..27 {
-                        let t = Vector3::new((k % 3) as f64 / 2.0, ((k / 3) % 3) as f64 / 2.0, (k / 9) as f64 / 2.0);
+                        let t = Vector3::new(
+                            (k % 3) as f64 / 2.0,
+                            ((k / 3) % 3) as f64 / 2.0,
+                            (k / 9) as f64 / 2.0,
+                        );
                         let local = b.min + (b.max - b.min).component_mul(&t);
                         let p = world_from_tcp * Point3::from(local);
-                        if view.depth_behind_surface(&p).is_some_and(|d| d > s.max_hidden_depth) {
+                        if view
+                            .depth_behind_surface(&p)
+                            .is_some_and(|d| d > s.max_hidden_depth)
+                        {
                             return None;
                         }
                     }
@@ -298,7 +357,12 @@ impl AntipodalGenerator {
             }
         }
         // The closing region: between the pads' inner faces, over the pads' x/z extent.
-        let (mut zmin, mut zmax, mut xmin, mut xmax) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+        let (mut zmin, mut zmax, mut xmin, mut xmax) = (
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        );
         for p in &pads {
             zmin = zmin.min(p.min.z);
             zmax = zmax.max(p.max.z);
@@ -310,10 +374,18 @@ impl AntipodalGenerator {
         let mut between_other = 0;
         for &i in near {
             let p = (tcp_from_world * points[i]).coords;
-            if swept_palm.iter().chain(&finger_boxes).any(|b| b.contains(&p, s.collision_margin)) {
+            if swept_palm
+                .iter()
+                .chain(&finger_boxes)
+                .any(|b| b.contains(&p, s.collision_margin))
+            {
                 return None;
             }
-            if !mask[i] && fingers_at_grasp.iter().any(|b| b.contains(&p, s.other_part_clearance)) {
+            if !mask[i]
+                && fingers_at_grasp
+                    .iter()
+                    .any(|b| b.contains(&p, s.other_part_clearance))
+            {
                 return None;
             }
             if p.x >= xmin && p.x <= xmax && p.z >= zmin && p.z <= zmax && p.y.abs() < half_gap {
@@ -324,6 +396,7 @@ impl AntipodalGenerator {
                 }
             }
         }
-        (between_part >= s.min_points_between && between_other <= 1).then_some((between_part, between_other))
+        (between_part >= s.min_points_between && between_other <= 1)
+            .then_some((between_part, between_other))
     }
 }

@@ -135,7 +135,10 @@ impl GripperModel {
         let tcp_from_base = (poses[robot.tcp_link] * robot.tip_from_tcp).inverse();
         // The rigid body carrying the TCP: walk up through fixed joints, then collect the whole group.
         let mut root = robot.tcp_link;
-        while let Some(j) = model.parent_joint(root).filter(|j| j.kind == JointKind::Fixed) {
+        while let Some(j) = model
+            .parent_joint(root)
+            .filter(|j| j.kind == JointKind::Fixed)
+        {
             root = j.parent;
         }
         let palm_links = model.rigid_group(root);

@@ -23,11 +23,21 @@ impl VoxelGrid {
     }
 
     fn key(p: &Point3<f64>, cell: f64) -> (i64, i64, i64) {
-        ((p.x / cell).floor() as i64, (p.y / cell).floor() as i64, (p.z / cell).floor() as i64)
+        (
+            (p.x / cell).floor() as i64,
+            (p.y / cell).floor() as i64,
+            (p.z / cell).floor() as i64,
+        )
     }
 
     /// Calls `f(i)` for every point within `radius` of `center`, in a deterministic order.
-    pub fn for_each_within(&self, points: &[Point3<f64>], center: &Point3<f64>, radius: f64, mut f: impl FnMut(usize)) {
+    pub fn for_each_within(
+        &self,
+        points: &[Point3<f64>],
+        center: &Point3<f64>,
+        radius: f64,
+        mut f: impl FnMut(usize),
+    ) {
         let r = (radius / self.cell).ceil() as i64;
         let (cx, cy, cz) = Self::key(center, self.cell);
         let r2 = radius * radius;
@@ -49,7 +59,12 @@ impl VoxelGrid {
 
 /// Unit normals by PCA over neighbours within `radius`, oriented towards `viewpoint`. Points with fewer
 /// than three neighbours get the direction to the viewpoint.
-pub fn estimate_normals(points: &[Point3<f64>], grid: &VoxelGrid, radius: f64, viewpoint: &Point3<f64>) -> Vec<Vector3<f64>> {
+pub fn estimate_normals(
+    points: &[Point3<f64>],
+    grid: &VoxelGrid,
+    radius: f64,
+    viewpoint: &Point3<f64>,
+) -> Vec<Vector3<f64>> {
     points
         .iter()
         .map(|p| {

@@ -73,7 +73,13 @@ impl EngineKind {
     }
 
     /// Compiles `scene` and `robot` (at full joint vector `q0`) for this engine.
-    pub fn build(&self, scene: &Scene, robot: &Robot, q0: &[f64], settings: &PhysicsSettings) -> Result<Box<dyn PhysicsEngine>> {
+    pub fn build(
+        &self,
+        scene: &Scene,
+        robot: &Robot,
+        q0: &[f64],
+        settings: &PhysicsSettings,
+    ) -> Result<Box<dyn PhysicsEngine>> {
         match self {
             EngineKind::Rapier => Ok(Box::new(RapierEngine::new(scene, robot, q0, settings)?)),
         }

@@ -62,7 +62,12 @@ pub struct RapierEngine {
 }
 
 impl RapierEngine {
-    pub fn new(scene: &Scene, robot: &Robot, q0: &[f64], settings: &PhysicsSettings) -> Result<Self> {
+    pub fn new(
+        scene: &Scene,
+        robot: &Robot,
+        q0: &[f64],
+        settings: &PhysicsSettings,
+    ) -> Result<Self> {
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::new(0.0, 0.0, -settings.gravity as f32);
         let ip = &mut world.integration_parameters;
@@ -79,7 +84,9 @@ impl RapierEngine {
 
         // Table.
         let (table_pose, table_shape) = scene.layout.table_shape();
-        let table = world.bodies.insert(RigidBodyBuilder::fixed().pose(to_pose(&table_pose)));
+        let table = world
+            .bodies
+            .insert(RigidBodyBuilder::fixed().pose(to_pose(&table_pose)));
         world.colliders.insert_with_parent(
             ColliderBuilder::new(table_shape)
                 .friction(scene.layout.table.friction as f32)
@@ -97,7 +104,11 @@ impl RapierEngine {
         );
         let mut object_colliders = Vec::new();
         for (pi, part) in scene.object.parts.iter().enumerate() {
-            let volume: f64 = part.shapes.iter().map(|(_, s)| s.mass_properties(1.0).mass() as f64).sum();
+            let volume: f64 = part
+                .shapes
+                .iter()
+                .map(|(_, s)| s.mass_properties(1.0).mass() as f64)
+                .sum();
             let density = (part.mass / volume.max(1e-12)) as f32;
             for (local, shape) in &part.shapes {
                 let h = world.colliders.insert_with_parent(
@@ -118,7 +129,11 @@ impl RapierEngine {
         let model = &robot.model;
         let base_poses = model.link_poses(q0);
         let mut link_bodies: Vec<Option<(RigidBodyHandle, Iso)>> = vec![None; model.links.len()];
-        let body_of_group = |world: &mut PhysicsWorld, link_bodies: &mut Vec<Option<(RigidBodyHandle, Iso)>>, root_link: usize, fixed: bool| -> RigidBodyHandle {
+        let body_of_group = |world: &mut PhysicsWorld,
+                             link_bodies: &mut Vec<Option<(RigidBodyHandle, Iso)>>,
+                             root_link: usize,
+                             fixed: bool|
+         -> RigidBodyHandle {
             let group = model.rigid_group(root_link);
             let world_from_root = robot.world_from_base * base_poses[root_link];
             let mut mprops = MassProperties::default();
@@ -127,13 +142,29 @@ impl RapierEngine {
                 if let Some(i) = &model.links[l].inertial {
                     let m = i.inertia.map(|v| v as f32);
                     let inertia = Mat3::from_cols_array(&[
-                        m[(0, 0)], m[(1, 0)], m[(2, 0)], m[(0, 1)], m[(1, 1)], m[(2, 1)], m[(0, 2)], m[(1, 2)], m[(2, 2)],
+                        m[(0, 0)],
+                        m[(1, 0)],
+                        m[(2, 0)],
+                        m[(0, 1)],
+                        m[(1, 1)],
+                        m[(2, 1)],
+                        m[(0, 2)],
+                        m[(1, 2)],
+                        m[(2, 2)],
                     ]);
-                    mprops += MassProperties::with_inertia_matrix(to_gvec(&i.com), i.mass as f32, inertia)
-                        .transform_by(&to_pose(&root_from_link));
+                    mprops += MassProperties::with_inertia_matrix(
+                        to_gvec(&i.com),
+                        i.mass as f32,
+                        inertia,
+                    )
+                    .transform_by(&to_pose(&root_from_link));
                 }
             }
-            let builder = if fixed { RigidBodyBuilder::fixed() } else { RigidBodyBuilder::dynamic() };
+            let builder = if fixed {
+                RigidBodyBuilder::fixed()
+            } else {
+                RigidBodyBuilder::dynamic()
+            };
             let body = world.bodies.insert(
                 builder
                     .pose(to_pose(&world_from_root))
@@ -146,7 +177,9 @@ impl RapierEngine {
                     let (shape, shape_from_parry) = c.to_parry();
                     world.colliders.insert_with_parent(
                         ColliderBuilder::new(shape)
-                            .position(to_pose(&(root_from_link * c.link_from_shape * shape_from_parry)))
+                            .position(to_pose(
+                                &(root_from_link * c.link_from_shape * shape_from_parry),
+                            ))
                             .density(0.0)
                             .friction(1.0)
                             .user_data(Owner::Robot { link: l }.encode()),
@@ -162,11 +195,14 @@ impl RapierEngine {
         let mut motors = Vec::new();
         for joint in model.joints.iter().filter(|j| j.kind != JointKind::Fixed) {
             let child_body = body_of_group(&mut world, &mut link_bodies, joint.child, false);
-            let (parent_body, body_from_parent) = link_bodies[joint.parent].ok_or_else(|| Error::Physics {
-                message: format!("joint {} has no parent body", joint.name),
-            })?;
+            let (parent_body, body_from_parent) =
+                link_bodies[joint.parent].ok_or_else(|| Error::Physics {
+                    message: format!("joint {} has no parent body", joint.name),
+                })?;
             let x_to_axis = rotation_x_to(&joint.axis.into_inner());
-            let frame1 = body_from_parent * joint.parent_from_joint * Iso::from_parts(Default::default(), x_to_axis);
+            let frame1 = body_from_parent
+                * joint.parent_from_joint
+                * Iso::from_parts(Default::default(), x_to_axis);
             let frame2 = Iso::from_parts(Default::default(), x_to_axis);
             let (locked, axis) = match joint.kind {
                 JointKind::Revolute => (JointAxesMask::LOCKED_REVOLUTE_AXES, JointAxis::AngX),
@@ -220,7 +256,13 @@ impl RapierEngine {
             motors,
             dof_count: model.dof_count,
             dof_armature: (0..model.dof_count)
-                .map(|d| if robot.finger_dofs.contains(&d) { robot.control.finger_armature } else { robot.control.arm_armature })
+                .map(|d| {
+                    if robot.finger_dofs.contains(&d) {
+                        robot.control.finger_armature
+                    } else {
+                        robot.control.arm_armature
+                    }
+                })
                 .collect(),
             armature: Vec::new(),
             time: 0.0,
@@ -233,7 +275,9 @@ impl RapierEngine {
     /// Puts the multibody at `q0`. The first forward-kinematics pass fixes the root's DOF count (right
     /// after insertion rapier still counts free-root DOFs), then displacements land in the right slots.
     fn set_initial_configuration(&mut self, q0: &[f64]) {
-        let Some(first) = self.motors.first().map(|m| m.handle) else { return };
+        let Some(first) = self.motors.first().map(|m| m.handle) else {
+            return;
+        };
         let w = &mut self.world;
         // Each motor's link id inside the one robot multibody.
         let ids: Vec<(usize, usize)> = self
@@ -241,7 +285,9 @@ impl RapierEngine {
             .iter()
             .filter_map(|m| w.multibody_joints.get(m.handle).map(|(_, id)| (id, m.dof)))
             .collect();
-        let Some((mb, _)) = w.multibody_joints.get_mut(first) else { return };
+        let Some((mb, _)) = w.multibody_joints.get_mut(first) else {
+            return;
+        };
         mb.set_self_contacts_enabled(false);
         mb.forward_kinematics(&w.bodies, true);
         let mut disp = vec![0.0f32; mb.ndofs()];
@@ -260,11 +306,15 @@ impl RapierEngine {
         mb.apply_displacements(&disp);
         mb.forward_kinematics(&w.bodies, true);
         mb.update_rigid_bodies(&mut w.bodies, true);
-        w.bodies.propagate_modified_body_positions_to_colliders(&mut w.colliders);
+        w.bodies
+            .propagate_modified_body_positions_to_colliders(&mut w.colliders);
     }
 
     fn collider_owner(&self, h: ColliderHandle) -> Option<Owner> {
-        self.world.colliders.get(h).map(|c| Owner::decode(c.user_data))
+        self.world
+            .colliders
+            .get(h)
+            .map(|c| Owner::decode(c.user_data))
     }
 }
 
@@ -289,7 +339,10 @@ impl PhysicsEngine for RapierEngine {
         self.world.step();
         self.time += self.dt();
         let ok = finite(self.world.bodies[self.object].position())
-            && self.link_bodies.iter().all(|(b, _)| finite(self.world.bodies[*b].position()));
+            && self
+                .link_bodies
+                .iter()
+                .all(|(b, _)| finite(self.world.bodies[*b].position()));
         if ok {
             Ok(())
         } else {
@@ -303,7 +356,13 @@ impl PhysicsEngine for RapierEngine {
         for m in &self.motors {
             if let Some((mb, id)) = self.world.multibody_joints.get_mut(m.handle) {
                 if let Some(link) = mb.link_mut(id) {
-                    link.joint.data.set_motor(m.axis, q[m.dof] as f32, qd[m.dof] as f32, m.stiffness, m.damping);
+                    link.joint.data.set_motor(
+                        m.axis,
+                        q[m.dof] as f32,
+                        qd[m.dof] as f32,
+                        m.stiffness,
+                        m.damping,
+                    );
                 }
             }
         }
@@ -344,12 +403,22 @@ impl PhysicsEngine for RapierEngine {
     fn robot_object_contacts(&self) -> Vec<Contact> {
         let mut out = Vec::new();
         for &h in &self.object_colliders {
-            let Some(Owner::Object { part }) = self.collider_owner(h) else { continue };
+            let Some(Owner::Object { part }) = self.collider_owner(h) else {
+                continue;
+            };
             for pair in self.world.narrow_phase.contact_pairs_with(h) {
                 let object_is_first = pair.collider1 == h;
-                let other = if object_is_first { pair.collider2 } else { pair.collider1 };
-                let Some(Owner::Robot { link }) = self.collider_owner(other) else { continue };
-                let Some(c1) = self.world.colliders.get(pair.collider1) else { continue };
+                let other = if object_is_first {
+                    pair.collider2
+                } else {
+                    pair.collider1
+                };
+                let Some(Owner::Robot { link }) = self.collider_owner(other) else {
+                    continue;
+                };
+                let Some(c1) = self.world.colliders.get(pair.collider1) else {
+                    continue;
+                };
                 for manifold in pair.manifolds() {
                     let n = from_gvec(manifold.data.normal);
                     let normal_into_object = if object_is_first { -n } else { n };

@@ -58,15 +58,23 @@ fn error6(current: &Iso, target: &Iso) -> Vector6<f64> {
 
 impl DlsIk {
     /// One damped-least-squares descent from `q0`. Returns the final configuration and its errors.
-    fn descend(&self, model: &RobotModel, chain: &SerialChain, target: &Iso, q0: &[f64]) -> (Vec<f64>, f64, f64) {
+    fn descend(
+        &self,
+        model: &RobotModel,
+        chain: &SerialChain,
+        target: &Iso,
+        q0: &[f64],
+    ) -> (Vec<f64>, f64, f64) {
         let n = chain.ndof();
         let mut q = DVector::from_column_slice(q0);
         let mut lambda = 1e-2;
-        let (mut pose, mut jac) = chain.forward_with_jacobian(model, q.as_slice());
+        let (pose, mut jac) = chain.forward_with_jacobian(model, q.as_slice());
         let mut e = error6(&pose, target);
         let mut cost = e.norm_squared();
         for _ in 0..self.max_iterations {
-            if e.fixed_rows::<3>(0).norm() < self.position_tolerance && e.fixed_rows::<3>(3).norm() < self.rotation_tolerance {
+            if e.fixed_rows::<3>(0).norm() < self.position_tolerance
+                && e.fixed_rows::<3>(3).norm() < self.rotation_tolerance
+            {
                 break;
             }
             let jjt: Matrix6<f64> = &jac * jac.transpose();
@@ -86,7 +94,6 @@ impl DlsIk {
             let tc = te.norm_squared();
             if tc < cost {
                 q = trial;
-                pose = tp;
                 jac = tj;
                 e = te;
                 cost = tc;
@@ -95,14 +102,26 @@ impl DlsIk {
                 lambda = (lambda * 4.0).min(1e3);
             }
         }
-        let _ = pose;
-        (q.as_slice().to_vec(), e.fixed_rows::<3>(0).norm(), e.fixed_rows::<3>(3).norm())
+        (
+            q.as_slice().to_vec(),
+            e.fixed_rows::<3>(0).norm(),
+            e.fixed_rows::<3>(3).norm(),
+        )
     }
 }
 
 impl InverseKinematics for DlsIk {
-    fn solve(&self, model: &RobotModel, chain: &SerialChain, target: &Iso, seed: &[f64], rng_seed: u64) -> Result<Vec<f64>> {
-        let converged = |p: f64, r: f64| p < self.position_tolerance * 10.0 && r < self.rotation_tolerance * 10.0;
+    fn solve(
+        &self,
+        model: &RobotModel,
+        chain: &SerialChain,
+        target: &Iso,
+        seed: &[f64],
+        rng_seed: u64,
+    ) -> Result<Vec<f64>> {
+        let converged = |p: f64, r: f64| {
+            p < self.position_tolerance * 10.0 && r < self.rotation_tolerance * 10.0
+        };
         let (q, p, r) = self.descend(model, chain, target, seed);
         if converged(p, r) {
             return Ok(q);
@@ -115,7 +134,10 @@ impl InverseKinematics for DlsIk {
             tries += 1;
             let start: Vec<f64> = (0..chain.ndof())
                 .map(|i| {
-                    let (lo, hi) = (chain.lower[i].max(-std::f64::consts::PI), chain.upper[i].min(std::f64::consts::PI));
+                    let (lo, hi) = (
+                        chain.lower[i].max(-std::f64::consts::PI),
+                        chain.upper[i].min(std::f64::consts::PI),
+                    );
                     rng.random_range(lo..=hi)
                 })
                 .collect();
@@ -129,7 +151,12 @@ impl InverseKinematics for DlsIk {
                 best_err = (p, r);
             }
         }
-        let dist = |q: &Vec<f64>| q.iter().zip(seed).map(|(a, b)| (a - b).powi(2)).sum::<f64>();
+        let dist = |q: &Vec<f64>| {
+            q.iter()
+                .zip(seed)
+                .map(|(a, b)| (a - b).powi(2))
+                .sum::<f64>()
+        };
         found
             .into_iter()
             .min_by(|a, b| dist(a).total_cmp(&dist(b)))

@@ -53,11 +53,11 @@ impl Joint {
         match self.kind {
             JointKind::Fixed => self.parent_from_joint,
             JointKind::Revolute => {
-                self.parent_from_joint
-                    * Iso::rotation(self.axis.into_inner() * q)
+                self.parent_from_joint * Iso::rotation(self.axis.into_inner() * q)
             }
             JointKind::Prismatic => {
-                self.parent_from_joint * Iso::translation(self.axis.x * q, self.axis.y * q, self.axis.z * q)
+                self.parent_from_joint
+                    * Iso::translation(self.axis.x * q, self.axis.y * q, self.axis.z * q)
             }
         }
     }
@@ -74,12 +74,22 @@ pub struct Inertial {
 
 #[derive(Debug, Clone)]
 pub enum CollisionGeometry {
-    Box { half_extents: Vector3<f64> },
+    Box {
+        half_extents: Vector3<f64>,
+    },
     /// Axis along the shape frame's z (URDF convention).
-    Cylinder { radius: f64, half_length: f64 },
+    Cylinder {
+        radius: f64,
+        half_length: f64,
+    },
     /// Axis along z; `half_length` is half the cylindrical part.
-    Capsule { radius: f64, half_length: f64 },
-    Sphere { radius: f64 },
+    Capsule {
+        radius: f64,
+        half_length: f64,
+    },
+    Sphere {
+        radius: f64,
+    },
 }
 
 #[derive(Debug, Clone)]
@@ -96,16 +106,27 @@ impl CollisionShape {
         use parry3d::shape::SharedShape;
         let y_to_z = Iso::rotation(Vector3::x() * std::f64::consts::FRAC_PI_2);
         match &self.geometry {
-            CollisionGeometry::Box { half_extents: h } => {
-                (SharedShape::cuboid(h.x as f32, h.y as f32, h.z as f32), Iso::identity())
+            CollisionGeometry::Box { half_extents: h } => (
+                SharedShape::cuboid(h.x as f32, h.y as f32, h.z as f32),
+                Iso::identity(),
+            ),
+            CollisionGeometry::Cylinder {
+                radius,
+                half_length,
+            } => (
+                SharedShape::cylinder(*half_length as f32, *radius as f32),
+                y_to_z,
+            ),
+            CollisionGeometry::Capsule {
+                radius,
+                half_length,
+            } => (
+                SharedShape::capsule_z(*half_length as f32, *radius as f32),
+                Iso::identity(),
+            ),
+            CollisionGeometry::Sphere { radius } => {
+                (SharedShape::ball(*radius as f32), Iso::identity())
             }
-            CollisionGeometry::Cylinder { radius, half_length } => {
-                (SharedShape::cylinder(*half_length as f32, *radius as f32), y_to_z)
-            }
-            CollisionGeometry::Capsule { radius, half_length } => {
-                (SharedShape::capsule_z(*half_length as f32, *radius as f32), Iso::identity())
-            }
-            CollisionGeometry::Sphere { radius } => (SharedShape::ball(*radius as f32), Iso::identity()),
         }
     }
 
@@ -113,10 +134,14 @@ impl CollisionShape {
     pub fn half_extents(&self) -> Vector3<f64> {
         match &self.geometry {
             CollisionGeometry::Box { half_extents } => *half_extents,
-            CollisionGeometry::Cylinder { radius, half_length } => Vector3::new(*radius, *radius, *half_length),
-            CollisionGeometry::Capsule { radius, half_length } => {
-                Vector3::new(*radius, *radius, half_length + radius)
-            }
+            CollisionGeometry::Cylinder {
+                radius,
+                half_length,
+            } => Vector3::new(*radius, *radius, *half_length),
+            CollisionGeometry::Capsule {
+                radius,
+                half_length,
+            } => Vector3::new(*radius, *radius, half_length + radius),
             CollisionGeometry::Sphere { radius } => Vector3::repeat(*radius),
         }
     }
@@ -392,23 +417,40 @@ impl Robot {
         let file: RobotFile = crate::error::read_toml(&path)?;
         let model = RobotModel::from_urdf(&dir.join(&file.urdf))?;
         let link = |field: &str, name: &str| {
-            model
-                .link_index(name)
-                .ok_or_else(|| Error::invalid(&path, field, format!("a link of the URDF, not `{name}`")))
+            model.link_index(name).ok_or_else(|| {
+                Error::invalid(&path, field, format!("a link of the URDF, not `{name}`"))
+            })
         };
         let tcp_link = link("tcp.link", &file.tcp.link)?;
         let camera_link = link("camera.frame", &file.camera.frame)?;
         let arm = SerialChain::new(&model, tcp_link, file.tcp.pose.to_iso());
-        let chain_names: Vec<&str> = arm.path.iter().filter(|&&k| model.joints[k].dof.is_some()).map(|&k| model.joints[k].name.as_str()).collect();
-        if chain_names != file.arm_joints.iter().map(String::as_str).collect::<Vec<_>>() {
+        let chain_names: Vec<&str> = arm
+            .path
+            .iter()
+            .filter(|&&k| model.joints[k].dof.is_some())
+            .map(|&k| model.joints[k].name.as_str())
+            .collect();
+        if chain_names
+            != file
+                .arm_joints
+                .iter()
+                .map(String::as_str)
+                .collect::<Vec<_>>()
+        {
             return Err(Error::invalid(
                 &path,
                 "arm_joints",
-                format!("the movable joints from the root to the TCP link, in order: {chain_names:?}"),
+                format!(
+                    "the movable joints from the root to the TCP link, in order: {chain_names:?}"
+                ),
             ));
         }
         if file.home.len() != arm.ndof() {
-            return Err(Error::invalid(&path, "home", format!("{} arm joint positions", arm.ndof())));
+            return Err(Error::invalid(
+                &path,
+                "home",
+                format!("{} arm joint positions", arm.ndof()),
+            ));
         }
         let mut finger_dofs = Vec::new();
         for name in &file.gripper.joints {
@@ -416,17 +458,31 @@ impl Robot {
                 .joint_index(name)
                 .map(|k| &model.joints[k])
                 .filter(|j| j.kind == JointKind::Prismatic)
-                .ok_or_else(|| Error::invalid(&path, "gripper.joints", format!("prismatic joints of the URDF, not `{name}`")))?;
+                .ok_or_else(|| {
+                    Error::invalid(
+                        &path,
+                        "gripper.joints",
+                        format!("prismatic joints of the URDF, not `{name}`"),
+                    )
+                })?;
             finger_dofs.push(j.dof.expect("prismatic joints are movable"));
         }
         if !(file.gripper.max_width > 0.0 && file.gripper.max_force > 0.0) {
-            return Err(Error::invalid(&path, "gripper", "positive max_width and max_force"));
+            return Err(Error::invalid(
+                &path,
+                "gripper",
+                "positive max_width and max_force",
+            ));
         }
         let mut home = vec![0.0; model.dof_count];
         for (i, &d) in arm.dofs.iter().enumerate() {
             let (lo, hi) = (arm.lower[i], arm.upper[i]);
             if !(lo..=hi).contains(&file.home[i]) {
-                return Err(Error::invalid(&path, format!("home[{i}]"), format!("within the joint limits [{lo}, {hi}]")));
+                return Err(Error::invalid(
+                    &path,
+                    format!("home[{i}]"),
+                    format!("within the joint limits [{lo}, {hi}]"),
+                ));
             }
             home[d] = file.home[i];
         }

@@ -44,20 +44,34 @@ fn convert(path: &Path, robot: &urdf_rs::Robot) -> Result<RobotModel> {
     let mut parent_joint: Vec<Option<usize>> = vec![None; robot.links.len()];
     for (j, joint) in robot.joints.iter().enumerate() {
         let elem = || format!("joint[@name={}]", joint.name);
-        let p = *by_name
-            .get(joint.parent.link.as_str())
-            .ok_or_else(|| urdf_err(path, elem(), format!("parent link `{}` does not exist", joint.parent.link)))?;
-        let c = *by_name
-            .get(joint.child.link.as_str())
-            .ok_or_else(|| urdf_err(path, elem(), format!("child link `{}` does not exist", joint.child.link)))?;
+        let p = *by_name.get(joint.parent.link.as_str()).ok_or_else(|| {
+            urdf_err(
+                path,
+                elem(),
+                format!("parent link `{}` does not exist", joint.parent.link),
+            )
+        })?;
+        let c = *by_name.get(joint.child.link.as_str()).ok_or_else(|| {
+            urdf_err(
+                path,
+                elem(),
+                format!("child link `{}` does not exist", joint.child.link),
+            )
+        })?;
         if p == c {
             return Err(urdf_err(path, elem(), "parent and child are the same link"));
         }
         if parent_joint[c].replace(j).is_some() {
-            return Err(urdf_err(path, elem(), format!("link `{}` has two parent joints", joint.child.link)));
+            return Err(urdf_err(
+                path,
+                elem(),
+                format!("link `{}` has two parent joints", joint.child.link),
+            ));
         }
     }
-    let roots: Vec<usize> = (0..robot.links.len()).filter(|&i| parent_joint[i].is_none()).collect();
+    let roots: Vec<usize> = (0..robot.links.len())
+        .filter(|&i| parent_joint[i].is_none())
+        .collect();
     if roots.len() != 1 {
         return Err(urdf_err(
             path,
@@ -70,20 +84,27 @@ fn convert(path: &Path, robot: &urdf_rs::Robot) -> Result<RobotModel> {
     let mut k = 0;
     while k < order.len() {
         let l = order[k];
-        for (j, joint) in robot.joints.iter().enumerate() {
+        for joint in &robot.joints {
             if by_name[joint.parent.link.as_str()] == l {
                 let c = by_name[joint.child.link.as_str()];
                 if order.contains(&c) {
-                    return Err(urdf_err(path, format!("joint[@name={}]", joint.name), "forms a cycle"));
+                    return Err(urdf_err(
+                        path,
+                        format!("joint[@name={}]", joint.name),
+                        "forms a cycle",
+                    ));
                 }
                 order.push(c);
-                let _ = j;
             }
         }
         k += 1;
     }
     if order.len() != robot.links.len() {
-        return Err(urdf_err(path, "robot", "links are not all connected to the root"));
+        return Err(urdf_err(
+            path,
+            "robot",
+            "links are not all connected to the root",
+        ));
     }
     let new_index: HashMap<usize, usize> = order.iter().enumerate().map(|(n, &o)| (o, n)).collect();
 
@@ -116,8 +137,12 @@ fn convert(path: &Path, robot: &urdf_rs::Robot) -> Result<RobotModel> {
             (JointKind::Fixed, _) => (0.0, 0.0),
             _ => (uj.limit.lower, uj.limit.upper),
         };
-        if !(lower <= upper) || lower.is_nan() {
-            return Err(urdf_err(path, format!("{elem}/limit"), format!("lower {lower} must not exceed upper {upper}")));
+        if lower.is_nan() || upper.is_nan() || lower > upper {
+            return Err(urdf_err(
+                path,
+                format!("{elem}/limit"),
+                format!("lower {lower} must not exceed upper {upper}"),
+            ));
         }
         let dof_index = if kind == JointKind::Fixed {
             None
@@ -132,7 +157,11 @@ fn convert(path: &Path, robot: &urdf_rs::Robot) -> Result<RobotModel> {
             parent: new_index[&by_name[uj.parent.link.as_str()]],
             child: new_index[&o],
             parent_from_joint: iso_from_xyz_rpy(uj.origin.xyz.0, uj.origin.rpy.0),
-            axis: Unit::new_normalize(if axis.norm() < 1e-9 { Vector3::z() } else { axis }),
+            axis: Unit::new_normalize(if axis.norm() < 1e-9 {
+                Vector3::z()
+            } else {
+                axis
+            }),
             lower,
             upper,
             effort: uj.limit.effort,
@@ -146,7 +175,11 @@ fn convert(path: &Path, robot: &urdf_rs::Robot) -> Result<RobotModel> {
         if let Some(m) = &uj.mimic {
             let me = joint_names[&uj.name];
             let leader = *joint_names.get(&m.joint).ok_or_else(|| {
-                urdf_err(path, format!("joint[@name={}]/mimic", uj.name), format!("mimics unknown joint `{}`", m.joint))
+                urdf_err(
+                    path,
+                    format!("joint[@name={}]/mimic", uj.name),
+                    format!("mimics unknown joint `{}`", m.joint),
+                )
             })?;
             joints[me].mimic = Some(super::Mimic {
                 joint: leader,
@@ -168,9 +201,15 @@ fn convert_link(path: &Path, l: &urdf_rs::Link) -> Result<Link> {
     let i = &l.inertial;
     let inertial = if i.mass.value > 0.0 {
         let m = Matrix3::new(
-            i.inertia.ixx, i.inertia.ixy, i.inertia.ixz, //
-            i.inertia.ixy, i.inertia.iyy, i.inertia.iyz, //
-            i.inertia.ixz, i.inertia.iyz, i.inertia.izz,
+            i.inertia.ixx,
+            i.inertia.ixy,
+            i.inertia.ixz, //
+            i.inertia.ixy,
+            i.inertia.iyy,
+            i.inertia.iyz, //
+            i.inertia.ixz,
+            i.inertia.iyz,
+            i.inertia.izz,
         );
         let origin = iso_from_xyz_rpy(i.origin.xyz.0, i.origin.rpy.0);
         let r = origin.rotation.to_rotation_matrix();
@@ -182,7 +221,11 @@ fn convert_link(path: &Path, l: &urdf_rs::Link) -> Result<Link> {
             inertia,
         })
     } else if i.mass.value < 0.0 {
-        return Err(urdf_err(path, format!("{elem}/inertial/mass"), "mass must not be negative"));
+        return Err(urdf_err(
+            path,
+            format!("{elem}/inertial/mass"),
+            "mass must not be negative",
+        ));
     } else {
         None
     };
@@ -193,7 +236,11 @@ fn convert_link(path: &Path, l: &urdf_rs::Link) -> Result<Link> {
             if v > 0.0 && v.is_finite() {
                 Ok(v)
             } else {
-                Err(urdf_err(path, cel(), format!("{what} must be positive, got {v}")))
+                Err(urdf_err(
+                    path,
+                    cel(),
+                    format!("{what} must be positive, got {v}"),
+                ))
             }
         };
         let geometry = match &c.geometry {

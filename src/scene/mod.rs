@@ -31,13 +31,19 @@ pub enum ShapeSpec {
         pose: PoseSpec,
     },
     /// Segment from `a` to `b`, object frame.
-    Capsule { a: [f64; 3], b: [f64; 3], radius: f64 },
+    Capsule {
+        a: [f64; 3],
+        b: [f64; 3],
+        radius: f64,
+    },
     Sphere {
         radius: f64,
         #[serde(default)]
         center: [f64; 3],
     },
-    ConvexHull { points: Vec<[f64; 3]> },
+    ConvexHull {
+        points: Vec<[f64; 3]>,
+    },
     TriangleMesh {
         vertices: Vec<[f64; 3]>,
         triangles: Vec<[u32; 3]>,
@@ -101,43 +107,76 @@ fn shape_from_spec(path: &Path, field: &str, s: &ShapeSpec) -> Result<(Iso, Shar
     let pos = |v: f64| v > 0.0 && v.is_finite();
     let p3 = |a: &[f64; 3]| Point3::new(a[0], a[1], a[2]);
     Ok(match s {
-        ShapeSpec::Box { half_extents: h, pose } => {
+        ShapeSpec::Box {
+            half_extents: h,
+            pose,
+        } => {
             if !h.iter().all(|&v| pos(v)) {
                 return Err(bad("box half_extents must be three positive numbers"));
             }
-            (pose.to_iso(), SharedShape::cuboid(h[0] as f32, h[1] as f32, h[2] as f32))
+            (
+                pose.to_iso(),
+                SharedShape::cuboid(h[0] as f32, h[1] as f32, h[2] as f32),
+            )
         }
-        ShapeSpec::Cylinder { radius, half_height, pose } => {
+        ShapeSpec::Cylinder {
+            radius,
+            half_height,
+            pose,
+        } => {
             if !(pos(*radius) && pos(*half_height)) {
                 return Err(bad("cylinder radius and half_height must be positive"));
             }
             // parry's cylinder runs along y; ours along z.
             let y_to_z = Iso::rotation(Vector3::x() * std::f64::consts::FRAC_PI_2);
-            (pose.to_iso() * y_to_z, SharedShape::cylinder(*half_height as f32, *radius as f32))
+            (
+                pose.to_iso() * y_to_z,
+                SharedShape::cylinder(*half_height as f32, *radius as f32),
+            )
         }
         ShapeSpec::Capsule { a, b, radius } => {
             if !pos(*radius) || p3(a) == p3(b) {
-                return Err(bad("capsule needs a positive radius and distinct end points a, b"));
+                return Err(bad(
+                    "capsule needs a positive radius and distinct end points a, b",
+                ));
             }
-            (Iso::identity(), SharedShape::capsule(pt_to_gvec(&p3(a)), pt_to_gvec(&p3(b)), *radius as f32))
+            (
+                Iso::identity(),
+                SharedShape::capsule(pt_to_gvec(&p3(a)), pt_to_gvec(&p3(b)), *radius as f32),
+            )
         }
         ShapeSpec::Sphere { radius, center } => {
             if !pos(*radius) {
                 return Err(bad("sphere radius must be positive"));
             }
-            (Iso::translation(center[0], center[1], center[2]), SharedShape::ball(*radius as f32))
+            (
+                Iso::translation(center[0], center[1], center[2]),
+                SharedShape::ball(*radius as f32),
+            )
         }
         ShapeSpec::ConvexHull { points } => {
             let pts: Vec<_> = points.iter().map(|p| pt_to_gvec(&p3(p))).collect();
-            let hull = SharedShape::convex_hull(&pts).ok_or_else(|| bad("convex_hull points must span a volume (≥ 4 non-coplanar points)"))?;
+            let hull = SharedShape::convex_hull(&pts).ok_or_else(|| {
+                bad("convex_hull points must span a volume (≥ 4 non-coplanar points)")
+            })?;
             (Iso::identity(), hull)
         }
-        ShapeSpec::TriangleMesh { vertices, triangles } => {
-            if let Some(t) = triangles.iter().find(|t| t.iter().any(|&i| i as usize >= vertices.len())) {
-                return Err(bad(&format!("triangle {t:?} indexes past the {} vertices", vertices.len())));
+        ShapeSpec::TriangleMesh {
+            vertices,
+            triangles,
+        } => {
+            if let Some(t) = triangles
+                .iter()
+                .find(|t| t.iter().any(|&i| i as usize >= vertices.len()))
+            {
+                return Err(bad(&format!(
+                    "triangle {t:?} indexes past the {} vertices",
+                    vertices.len()
+                )));
             }
             let verts: Vec<_> = vertices.iter().map(|p| pt_to_gvec(&p3(p))).collect();
-            let mesh = SharedShape::trimesh(verts, triangles.clone()).map_err(|e| bad(&format!("triangle mesh is invalid: {e}")))?;
+            let mesh = SharedShape::trimesh(verts, triangles.clone())
+                .map_err(|e| bad(&format!("triangle mesh is invalid: {e}")))?;
             (Iso::identity(), mesh)
         }
     })
@@ -147,7 +186,11 @@ impl ObjectSpec {
     pub fn load(path: &Path) -> Result<Self> {
         let file: ObjectFile = crate::error::read_toml(path)?;
         if file.parts.is_empty() {
-            return Err(Error::invalid(path, "parts", "at least one [[parts]] table"));
+            return Err(Error::invalid(
+                path,
+                "parts",
+                "at least one [[parts]] table",
+            ));
         }
         if !(file.friction >= 0.0 && file.friction.is_finite()) {
             return Err(Error::invalid(path, "friction", "a non-negative number"));
@@ -158,8 +201,15 @@ impl ObjectSpec {
             if p.shapes.is_empty() {
                 return Err(Error::invalid(path, field("shapes"), "at least one shape"));
             }
-            if parts.iter().any(|q: &Part| q.name.eq_ignore_ascii_case(&p.name)) {
-                return Err(Error::invalid(path, field("name"), format!("a unique part name (`{}` repeats)", p.name)));
+            if parts
+                .iter()
+                .any(|q: &Part| q.name.eq_ignore_ascii_case(&p.name))
+            {
+                return Err(Error::invalid(
+                    path,
+                    field("name"),
+                    format!("a unique part name (`{}` repeats)", p.name),
+                ));
             }
             let shapes = p
                 .shapes
@@ -167,11 +217,20 @@ impl ObjectSpec {
                 .enumerate()
                 .map(|(k, s)| shape_from_spec(path, &field(&format!("shapes[{k}]")), s))
                 .collect::<Result<Vec<_>>>()?;
-            let volume: f64 = shapes.iter().map(|(_, s)| s.mass_properties(1.0).mass() as f64).sum();
+            let volume: f64 = shapes
+                .iter()
+                .map(|(_, s)| s.mass_properties(1.0).mass() as f64)
+                .sum();
             let mass = match (p.mass, p.density) {
                 (Some(m), None) if m > 0.0 => m,
                 (None, Some(d)) if d > 0.0 => d * volume,
-                _ => return Err(Error::invalid(path, field("mass"), "exactly one of a positive `mass` (kg) or `density` (kg/m³)")),
+                _ => {
+                    return Err(Error::invalid(
+                        path,
+                        field("mass"),
+                        "exactly one of a positive `mass` (kg) or `density` (kg/m³)",
+                    ))
+                }
             };
             parts.push(Part {
                 name: p.name.clone(),
@@ -187,7 +246,11 @@ impl ObjectSpec {
             synonyms: file.synonyms,
             parts,
             restitution: file.restitution,
-            rest_rotation: UnitQuaternion::from_euler_angles(file.rest_rpy[0], file.rest_rpy[1], file.rest_rpy[2]),
+            rest_rotation: UnitQuaternion::from_euler_angles(
+                file.rest_rpy[0],
+                file.rest_rpy[1],
+                file.rest_rpy[2],
+            ),
             source: path.to_path_buf(),
         })
     }
@@ -197,7 +260,9 @@ impl ObjectSpec {
     }
 
     pub fn part_index(&self, name: &str) -> Option<usize> {
-        self.parts.iter().position(|p| p.name.eq_ignore_ascii_case(name))
+        self.parts
+            .iter()
+            .position(|p| p.name.eq_ignore_ascii_case(name))
     }
 
     /// Lowest z of the object's shapes when posed by `rotation` about its origin.
@@ -206,7 +271,11 @@ impl ObjectSpec {
         self.parts
             .iter()
             .flat_map(|p| p.shapes.iter())
-            .map(|(local, s)| s.compute_aabb(&crate::math::to_pose(&(pose * local))).mins.z as f64)
+            .map(|(local, s)| {
+                s.compute_aabb(&crate::math::to_pose(&(pose * local)))
+                    .mins
+                    .z as f64
+            })
             .fold(f64::INFINITY, f64::min)
     }
 }
@@ -257,7 +326,11 @@ impl Layout {
     pub fn load(path: &Path) -> Result<Self> {
         let f: SceneFile = crate::error::read_toml(path)?;
         if !(f.table.top_height > 0.0 && f.table.size.iter().all(|&v| v > 0.0)) {
-            return Err(Error::invalid(path, "table", "a positive top_height and size"));
+            return Err(Error::invalid(
+                path,
+                "table",
+                "a positive top_height and size",
+            ));
         }
         Ok(Layout {
             name: f.name,
@@ -270,8 +343,19 @@ impl Layout {
     /// The table slab: its world pose and shape.
     pub fn table_shape(&self) -> (Iso, SharedShape) {
         let t = &self.table;
-        let pose = Iso::translation(t.center_xy[0], t.center_xy[1], t.top_height - t.size[2] / 2.0);
-        (pose, SharedShape::cuboid((t.size[0] / 2.0) as f32, (t.size[1] / 2.0) as f32, (t.size[2] / 2.0) as f32))
+        let pose = Iso::translation(
+            t.center_xy[0],
+            t.center_xy[1],
+            t.top_height - t.size[2] / 2.0,
+        );
+        (
+            pose,
+            SharedShape::cuboid(
+                (t.size[0] / 2.0) as f32,
+                (t.size[1] / 2.0) as f32,
+                (t.size[2] / 2.0) as f32,
+            ),
+        )
     }
 }
 
@@ -294,8 +378,13 @@ impl Scene {
         let w = &layout.workspace;
         let dx = rng.random_range(-w.jitter..=w.jitter);
         let dy = rng.random_range(-w.jitter..=w.jitter);
-        let yaw = if w.yaw_range > 0.0 { rng.random_range(-w.yaw_range..=w.yaw_range) } else { 0.0 };
-        let rotation = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw) * object.rest_rotation;
+        let yaw = if w.yaw_range > 0.0 {
+            rng.random_range(-w.yaw_range..=w.yaw_range)
+        } else {
+            0.0
+        };
+        let rotation =
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw) * object.rest_rotation;
         let z = layout.table.top_height - object.lowest_z(&rotation) + SPAWN_GAP;
         Scene {
             layout: layout.clone(),

@@ -31,7 +31,10 @@ fn strip_article(s: &str) -> &str {
 }
 
 fn normalize(s: &str) -> String {
-    s.split_whitespace().collect::<Vec<_>>().join(" ").to_lowercase()
+    s.split_whitespace()
+        .collect::<Vec<_>>()
+        .join(" ")
+        .to_lowercase()
 }
 
 impl Prompt {
@@ -42,7 +45,9 @@ impl Prompt {
             message: m.to_string(),
         };
         if norm.is_empty() {
-            return Err(bad("is empty; expected \"{part}\" or \"{part} of a {object}\""));
+            return Err(bad(
+                "is empty; expected \"{part}\" or \"{part} of a {object}\"",
+            ));
         }
         if norm.chars().any(|c| c.is_control()) {
             return Err(bad("contains control characters"));
@@ -83,7 +88,11 @@ impl PromptForm {
         match self {
             PromptForm::Part => part.to_string(),
             PromptForm::PartOfObject => {
-                let article = if object.starts_with(['a', 'e', 'i', 'o', 'u']) { "an" } else { "a" };
+                let article = if object.starts_with(['a', 'e', 'i', 'o', 'u']) {
+                    "an"
+                } else {
+                    "a"
+                };
                 format!("{part} of {article} {object}")
             }
         }
@@ -167,7 +176,10 @@ impl PartSegmenter for OracleSegmenter<'_> {
             if !names_object(self.object, o) {
                 return Err(Error::Prompt {
                     prompt: prompt.text.clone(),
-                    message: format!("names object `{o}`, but the scene holds a {}", self.object.name),
+                    message: format!(
+                        "names object `{o}`, but the scene holds a {}",
+                        self.object.name
+                    ),
                 });
             }
         }
@@ -177,12 +189,22 @@ impl PartSegmenter for OracleSegmenter<'_> {
                 "names part `{}`, which the {} does not have (parts: {})",
                 prompt.part,
                 self.object.name,
-                self.object.parts.iter().map(|p| p.name.as_str()).collect::<Vec<_>>().join(", ")
+                self.object
+                    .parts
+                    .iter()
+                    .map(|p| p.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
             ),
         })? as u16;
         debug_assert_eq!(cloud.len(), self.truth.part_of_point.len());
         Ok(PartMask {
-            mask: self.truth.part_of_point.iter().map(|p| *p == Some(part)).collect(),
+            mask: self
+                .truth
+                .part_of_point
+                .iter()
+                .map(|p| *p == Some(part))
+                .collect(),
         })
     }
 }
@@ -196,7 +218,10 @@ mod tests {
         let p = Prompt::parse("handle").unwrap();
         assert_eq!((p.part.as_str(), p.object.as_deref()), ("handle", None));
         let p = Prompt::parse("  The Handle of a  Mug ").unwrap();
-        assert_eq!((p.part.as_str(), p.object.as_deref()), ("handle", Some("mug")));
+        assert_eq!(
+            (p.part.as_str(), p.object.as_deref()),
+            ("handle", Some("mug"))
+        );
         let p = Prompt::parse("knob of an old pot lid").unwrap();
         assert_eq!(p.object.as_deref(), Some("old pot lid"));
     }
@@ -210,8 +235,14 @@ mod tests {
 
     #[test]
     fn renders_prompt_forms_with_articles() {
-        assert_eq!(PromptForm::PartOfObject.render("handle", "mug"), "handle of a mug");
-        assert_eq!(PromptForm::PartOfObject.render("handle", "axe"), "handle of an axe");
+        assert_eq!(
+            PromptForm::PartOfObject.render("handle", "mug"),
+            "handle of a mug"
+        );
+        assert_eq!(
+            PromptForm::PartOfObject.render("handle", "axe"),
+            "handle of an axe"
+        );
         assert_eq!(PromptForm::Part.render("knob", "pot lid"), "knob");
     }
 }

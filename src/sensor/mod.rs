@@ -75,12 +75,22 @@ pub struct LabelImage {
 
 /// Everything a camera can see, posed in the world.
 pub struct SceneGeometry {
-    items: Vec<(parry3d::math::Pose, SharedShape, HitLabel, parry3d::bounding_volume::Aabb)>,
+    items: Vec<(
+        parry3d::math::Pose,
+        SharedShape,
+        HitLabel,
+        parry3d::bounding_volume::Aabb,
+    )>,
 }
 
 impl SceneGeometry {
     /// The table, the object at `world_from_object`, and the robot at `world_from_links`.
-    pub fn new(scene: &Scene, world_from_object: &Iso, robot: &Robot, world_from_links: &[Iso]) -> Self {
+    pub fn new(
+        scene: &Scene,
+        world_from_object: &Iso,
+        robot: &Robot,
+        world_from_links: &[Iso],
+    ) -> Self {
         let mut items = Vec::new();
         let mut push = |pose: Iso, shape: SharedShape, label: HitLabel| {
             let p = to_pose(&pose);
@@ -91,20 +101,33 @@ impl SceneGeometry {
         push(table_pose, table_shape, HitLabel::Table);
         for (pi, part) in scene.object.parts.iter().enumerate() {
             for (local, shape) in &part.shapes {
-                push(world_from_object * local, shape.clone(), HitLabel::ObjectPart(pi as u16));
+                push(
+                    world_from_object * local,
+                    shape.clone(),
+                    HitLabel::ObjectPart(pi as u16),
+                );
             }
         }
         for (li, link) in robot.model.links.iter().enumerate() {
             for c in &link.collisions {
                 let (shape, shape_from_parry) = c.to_parry();
-                push(world_from_links[li] * c.link_from_shape * shape_from_parry, shape, HitLabel::RobotLink(li as u16));
+                push(
+                    world_from_links[li] * c.link_from_shape * shape_from_parry,
+                    shape,
+                    HitLabel::RobotLink(li as u16),
+                );
             }
         }
         SceneGeometry { items }
     }
 
     /// Nearest hit along a world ray (`dir` need not be unit; the result is in units of `dir`).
-    pub fn cast(&self, origin: parry3d::math::Vector, dir: parry3d::math::Vector, max_t: f32) -> Option<(f32, HitLabel)> {
+    pub fn cast(
+        &self,
+        origin: parry3d::math::Vector,
+        dir: parry3d::math::Vector,
+        max_t: f32,
+    ) -> Option<(f32, HitLabel)> {
         let ray = Ray::new(origin, dir);
         let mut best: Option<(f32, HitLabel)> = None;
         for (pose, shape, label, aabb) in &self.items {
@@ -128,7 +151,12 @@ impl SceneGeometry {
 pub trait DepthSensor: Send + Sync {
     fn name(&self) -> &'static str;
     fn intrinsics(&self) -> &Intrinsics;
-    fn capture(&self, scene: &SceneGeometry, world_from_camera: &Iso, seed: u64) -> (DepthFrame, LabelImage);
+    fn capture(
+        &self,
+        scene: &SceneGeometry,
+        world_from_camera: &Iso,
+        seed: u64,
+    ) -> (DepthFrame, LabelImage);
 }
 
 /// Ideal ray-cast depth with the D415's geometry: its intrinsics and its working range (min-Z follows from
@@ -143,7 +171,12 @@ pub struct IdealDepthCamera {
 impl IdealDepthCamera {
     /// D415 depth mode `width × height` with datasheet field of view.
     pub fn d415(width: usize, height: usize) -> Self {
-        let intrinsics = Intrinsics::from_fov(width, height, d415::HFOV_DEG.to_radians(), d415::VFOV_DEG.to_radians());
+        let intrinsics = Intrinsics::from_fov(
+            width,
+            height,
+            d415::HFOV_DEG.to_radians(),
+            d415::VFOV_DEG.to_radians(),
+        );
         IdealDepthCamera {
             min_range: intrinsics.fx * d415::BASELINE / d415::MAX_DISPARITY,
             max_range: d415::MAX_RANGE,
@@ -161,7 +194,12 @@ impl DepthSensor for IdealDepthCamera {
         &self.intrinsics
     }
 
-    fn capture(&self, scene: &SceneGeometry, world_from_camera: &Iso, _seed: u64) -> (DepthFrame, LabelImage) {
+    fn capture(
+        &self,
+        scene: &SceneGeometry,
+        world_from_camera: &Iso,
+        _seed: u64,
+    ) -> (DepthFrame, LabelImage) {
         let k = self.intrinsics;
         let origin = to_gvec(&world_from_camera.translation.vector);
         let rot = world_from_camera.rotation;
@@ -185,7 +223,13 @@ impl DepthSensor for IdealDepthCamera {
                     }
                 }
             });
-        (DepthFrame { intrinsics: k, depth }, LabelImage { labels })
+        (
+            DepthFrame {
+                intrinsics: k,
+                depth,
+            },
+            LabelImage { labels },
+        )
     }
 }
 
@@ -275,7 +319,11 @@ pub fn back_project(
             if z <= 0.0 {
                 continue;
             }
-            let camera_p = Point3::new((u as f64 + 0.5 - k.cx) / k.fx * z, (v as f64 + 0.5 - k.cy) / k.fy * z, z);
+            let camera_p = Point3::new(
+                (u as f64 + 0.5 - k.cx) / k.fx * z,
+                (v as f64 + 0.5 - k.cy) / k.fy * z,
+                z,
+            );
             let p = world_from_camera * camera_p;
             if p.z < table_height + settings.min_height_above_table {
                 continue;
@@ -301,5 +349,10 @@ pub fn back_project(
             });
         }
     }
-    (PointCloud { points }, GroundTruth { part_of_point: truth })
+    (
+        PointCloud { points },
+        GroundTruth {
+            part_of_point: truth,
+        },
+    )
 }

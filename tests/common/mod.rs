@@ -16,11 +16,16 @@ pub fn layout() -> Layout {
 }
 
 pub fn object(name: &str) -> ObjectSpec {
-    ObjectSpec::load(&root().join("scenes/objects").join(format!("{name}.toml"))).expect("object loads")
+    ObjectSpec::load(&root().join("scenes/objects").join(format!("{name}.toml")))
+        .expect("object loads")
 }
 
 pub fn panda_rig(layout: &Layout) -> RobotRig {
-    RobotRig::new(Robot::load(&root().join("robots/franka_panda")).expect("panda loads"), layout).expect("rig")
+    RobotRig::new(
+        Robot::load(&root().join("robots/franka_panda")).expect("panda loads"),
+        layout,
+    )
+    .expect("rig")
 }
 
 /// Writes `text` to `dir/name` and returns the path.
