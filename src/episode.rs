@@ -104,7 +104,7 @@ pub struct RobotRig {
 
 impl RobotRig {
     pub fn new(mut robot: Robot, layout: &Layout) -> Result<Self> {
-        robot.world_from_base = layout.world_from_robot_base;
+        robot.world_from_base = layout.world_from_robot_base * robot.mount_from_base;
         let o = robot.observe;
         let base = robot.world_from_base;
         let target = base * Point3::from(o.target);

@@ -326,6 +326,9 @@ impl SerialChain {
 struct RobotFile {
     name: String,
     urdf: PathBuf,
+    /// The base link's pose relative to the scene's robot mount (a pedestal or adapter plate).
+    #[serde(default)]
+    base: PoseSpec,
     arm_joints: Vec<String>,
     tcp: FrameSpec,
     camera: CameraMountSpec,
@@ -406,7 +409,9 @@ pub struct Robot {
     pub finger_dofs: Vec<usize>,
     pub control: ControlSpec,
     pub observe: ObserveSpec,
-    /// world_from_base, set by the scene that mounts the robot.
+    /// mount_from_base, from `robot.toml` (identity when the base sits on the mount).
+    pub mount_from_base: Iso,
+    /// world_from_base = world_from_mount (from the scene) · mount_from_base.
     pub world_from_base: Iso,
 }
 
@@ -502,7 +507,8 @@ impl Robot {
             control: file.control,
             observe: file.observe,
             model,
-            world_from_base: Iso::identity(),
+            mount_from_base: file.base.to_iso(),
+            world_from_base: file.base.to_iso(),
         })
     }
 

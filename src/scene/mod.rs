@@ -308,7 +308,7 @@ pub struct WorkspaceSpec {
 struct SceneFile {
     name: String,
     table: TableSpec,
-    /// The robot base pose in the world (it is mounted on the table top).
+    /// The robot mount's pose in the world (on the table top); the robot's own `base` offset applies on top.
     robot_base: PoseSpec,
     workspace: WorkspaceSpec,
 }

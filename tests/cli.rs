@@ -1,0 +1,74 @@
+//! The `partgrasp` binary: a run writes its manifest and episodes; bad input exits non-zero with a message
+//! naming the file.
+
+use std::process::Command;
+
+fn partgrasp() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_partgrasp"));
+    c.current_dir(env!("CARGO_MANIFEST_DIR"));
+    c
+}
+
+#[test]
+fn run_writes_manifest_and_one_line_per_episode() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let status = partgrasp()
+        .args([
+            "run",
+            "scenarios/smoke.toml",
+            "--quiet",
+            "--only",
+            "pot_lid-knob-franka_panda-part_of_object-p0",
+            "--out",
+        ])
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(manifest["scenario"], "smoke");
+    assert_eq!(manifest["episodes"], 1);
+    let lines = std::fs::read_to_string(out.join("episodes.jsonl")).unwrap();
+    let records: Vec<serde_json::Value> = lines
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(records.len(), 1);
+    for field in [
+        "episode_id",
+        "scenario",
+        "object",
+        "part",
+        "prompt",
+        "robot",
+        "engine",
+        "segmenter",
+        "seed",
+        "success",
+        "lifted",
+        "on_part",
+        "seg_iou",
+        "failure",
+        "total_ms",
+    ] {
+        assert!(records[0].get(field).is_some(), "missing field {field}");
+    }
+    assert_eq!(records[0]["prompt"], "knob of a pot lid");
+}
+
+#[test]
+fn malformed_scenario_exits_nonzero_naming_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, "name = \"x\"\nseed = \"not a number\"\n").unwrap();
+    let out = partgrasp().args(["run"]).arg(&bad).output().unwrap();
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("bad.toml") && stderr.contains("seed"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}
