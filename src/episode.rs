@@ -313,10 +313,8 @@ fn table_clearance(robot: &Robot, arm_q: &[f64], width: f64, table_height: f64) 
             continue;
         }
         for c in &link.collisions {
-            let (shape, shape_from_parry) = c.to_parry();
-            let aabb = shape.compute_aabb(&to_pose(
-                &(poses[li] * c.link_from_shape * shape_from_parry),
-            ));
+            let (shape, pose) = c.posed(&poses[li]);
+            let aabb = shape.compute_aabb(&to_pose(&pose));
             lowest = lowest.min(aabb.mins.z as f64 - table_height);
         }
     }

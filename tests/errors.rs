@@ -129,6 +129,17 @@ fn scenario_with_zero_placements_or_unknown_robot_is_rejected() {
     );
 }
 
+/// Loads the Panda from a copy of its files in which `file` has `from` replaced by `to`; must fail.
+fn robot_error(file: &str, from: &str, to: &str) -> Error {
+    let dir = tempfile::tempdir().unwrap();
+    assets(dir.path());
+    let path = format!("robots/franka_panda/{file}");
+    let text = std::fs::read_to_string(dir.path().join(&path)).unwrap();
+    assert!(text.contains(from), "{file} has no `{from}` to corrupt");
+    common::write(dir.path(), &path, &text.replace(from, to));
+    Robot::load(&dir.path().join("robots/franka_panda")).expect_err("robot must be rejected")
+}
+
 #[test]
 fn urdf_that_is_not_xml_names_the_file() {
     let dir = tempfile::tempdir().unwrap();
@@ -146,18 +157,11 @@ fn urdf_that_is_not_xml_names_the_file() {
 
 #[test]
 fn urdf_joint_with_missing_link_names_the_joint() {
-    let dir = tempfile::tempdir().unwrap();
-    assets(dir.path());
-    let urdf = std::fs::read_to_string(dir.path().join("robots/franka_panda/panda.urdf")).unwrap();
-    common::write(
-        dir.path(),
-        "robots/franka_panda/panda.urdf",
-        &urdf.replace(
-            "<parent link=\"panda_link3\"/>",
-            "<parent link=\"panda_link33\"/>",
-        ),
+    let err = robot_error(
+        "panda.urdf",
+        "<parent link=\"panda_link3\"/>",
+        "<parent link=\"panda_link33\"/>",
     );
-    let err = Robot::load(&dir.path().join("robots/franka_panda")).unwrap_err();
     match &err {
         Error::Urdf {
             element, message, ..
@@ -171,18 +175,11 @@ fn urdf_joint_with_missing_link_names_the_joint() {
 
 #[test]
 fn urdf_with_inverted_limits_names_the_limit() {
-    let dir = tempfile::tempdir().unwrap();
-    assets(dir.path());
-    let urdf = std::fs::read_to_string(dir.path().join("robots/franka_panda/panda.urdf")).unwrap();
-    common::write(
-        dir.path(),
-        "robots/franka_panda/panda.urdf",
-        &urdf.replace(
-            "lower=\"-1.7628\" upper=\"1.7628\"",
-            "lower=\"1.7628\" upper=\"-1.7628\"",
-        ),
+    let err = robot_error(
+        "panda.urdf",
+        "lower=\"-1.7628\" upper=\"1.7628\"",
+        "lower=\"1.7628\" upper=\"-1.7628\"",
     );
-    let err = Robot::load(&dir.path().join("robots/franka_panda")).unwrap_err();
     assert!(
         matches!(&err, Error::Urdf { element, .. } if element == "joint[@name=panda_joint2]/limit"),
         "{err:?}"
@@ -191,20 +188,8 @@ fn urdf_with_inverted_limits_names_the_limit() {
 
 #[test]
 fn robot_config_with_wrong_home_length_names_the_field() {
-    let dir = tempfile::tempdir().unwrap();
-    assets(dir.path());
-    let toml = std::fs::read_to_string(dir.path().join("robots/franka_panda/robot.toml")).unwrap();
-    let home_line = toml
-        .lines()
-        .find(|l| l.starts_with("home = "))
-        .unwrap()
-        .to_string();
-    common::write(
-        dir.path(),
-        "robots/franka_panda/robot.toml",
-        &toml.replace(&home_line, "home = [0.0, 0.0]"),
-    );
-    let err = Robot::load(&dir.path().join("robots/franka_panda")).unwrap_err();
+    let home = "home = [0.0, -0.7853981634, 0.0, -2.3561944902, 0.0, 1.5707963268, 0.7853981634]";
+    let err = robot_error("robot.toml", home, "home = [0.0, 0.0]");
     assert!(
         matches!(&err, Error::InvalidField { field, .. } if field == "home"),
         "{err:?}"

@@ -174,12 +174,10 @@ impl RapierEngine {
             for &l in &group {
                 let root_from_link = base_poses[root_link].inverse() * base_poses[l];
                 for c in &model.links[l].collisions {
-                    let (shape, shape_from_parry) = c.to_parry();
+                    let (shape, root_from_shape) = c.posed(&root_from_link);
                     world.colliders.insert_with_parent(
                         ColliderBuilder::new(shape)
-                            .position(to_pose(
-                                &(root_from_link * c.link_from_shape * shape_from_parry),
-                            ))
+                            .position(to_pose(&root_from_shape))
                             .density(0.0)
                             .friction(1.0)
                             .user_data(Owner::Robot { link: l }.encode()),

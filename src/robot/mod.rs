@@ -100,8 +100,17 @@ pub struct CollisionShape {
 }
 
 impl CollisionShape {
-    /// The parry shape, posed in the shape frame (parry cylinders and capsules run along y, so they are
-    /// returned together with the rotation that turns them onto z).
+    /// The parry shape and its pose in `frame` when the link sits at `frame_from_link`.
+    pub fn posed(&self, frame_from_link: &Iso) -> (parry3d::shape::SharedShape, Iso) {
+        let (shape, shape_from_parry) = self.to_parry();
+        (
+            shape,
+            frame_from_link * self.link_from_shape * shape_from_parry,
+        )
+    }
+
+    /// The parry shape, posed in the shape frame (parry cylinders run along y, so they are returned
+    /// together with the rotation that turns them onto z).
     pub fn to_parry(&self) -> (parry3d::shape::SharedShape, Iso) {
         use parry3d::shape::SharedShape;
         let y_to_z = Iso::rotation(Vector3::x() * std::f64::consts::FRAC_PI_2);

@@ -110,12 +110,8 @@ impl SceneGeometry {
         }
         for (li, link) in robot.model.links.iter().enumerate() {
             for c in &link.collisions {
-                let (shape, shape_from_parry) = c.to_parry();
-                push(
-                    world_from_links[li] * c.link_from_shape * shape_from_parry,
-                    shape,
-                    HitLabel::RobotLink(li as u16),
-                );
+                let (shape, pose) = c.posed(&world_from_links[li]);
+                push(pose, shape, HitLabel::RobotLink(li as u16));
             }
         }
         SceneGeometry { items }
