@@ -111,6 +111,12 @@ fn run(
     }
     let dir = out.unwrap_or_else(|| runs.join(&scenario.name).join(timestamp()));
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    if dir.join("episodes.jsonl").exists() {
+        anyhow::bail!(
+            "{} already holds a run (episodes.jsonl); choose a new --out",
+            dir.display()
+        );
+    }
     write_manifest(
         &dir,
         &scenario,

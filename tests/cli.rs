@@ -72,3 +72,24 @@ fn malformed_scenario_exits_nonzero_naming_the_file() {
     );
     assert!(!stderr.contains("panicked"), "{stderr}");
 }
+
+#[test]
+fn an_existing_run_directory_is_left_untouched() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("episodes.jsonl"), "{}\n").unwrap();
+    std::fs::write(dir.path().join("manifest.json"), "{\"keep\": true}").unwrap();
+    let out = partgrasp()
+        .args(["run", "scenarios/smoke.toml", "--quiet", "--out"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert_eq!(
+        std::fs::read_to_string(dir.path().join("manifest.json")).unwrap(),
+        "{\"keep\": true}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(dir.path().join("episodes.jsonl")).unwrap(),
+        "{}\n"
+    );
+}
