@@ -448,10 +448,8 @@ impl Executor<'_> {
     fn command(&mut self, arm_q: &[f64], arm_qd: &[f64], width: f64, width_rate: f64) {
         let robot = &self.rig.robot;
         let q = robot.full_q(arm_q, width);
-        let mut qd = robot.full_q(arm_qd, width_rate);
-        for &d in &robot.finger_dofs {
-            qd[d] = width_rate / 2.0;
-        }
+        // full_q splits a width into the two finger joints; a width rate splits the same way.
+        let qd = robot.full_q(arm_qd, width_rate);
         self.engine.set_joint_targets(&q, &qd);
         self.arm_cmd = arm_q.to_vec();
         self.width_cmd = width;

@@ -67,6 +67,13 @@ impl Default for AntipodalSettings {
     }
 }
 
+impl AntipodalSettings {
+    /// Cosine of the friction cone's half angle, cos(atan μ).
+    pub fn cos_cone(&self) -> f64 {
+        (1.0 / (1.0 + self.friction.powi(2))).sqrt()
+    }
+}
+
 pub struct AntipodalGenerator {
     pub gripper: GripperModel,
     pub settings: AntipodalSettings,
@@ -92,7 +99,7 @@ impl AntipodalGenerator {
         mask: &[bool],
         rng: &mut ChaCha8Rng,
     ) -> Vec<Pair> {
-        let cos_cone = (1.0 / (1.0 + self.settings.friction.powi(2))).sqrt(); // cos(atan μ)
+        let cos_cone = self.settings.cos_cone();
         let max_span = self.gripper.max_width - 2.0 * self.settings.clearance;
         let mut firsts = masked.to_vec();
         firsts.shuffle(rng);
@@ -180,7 +187,7 @@ impl GraspGenerator for AntipodalGenerator {
             .fold(Vector3::zeros(), |acc, p| acc + p.coords)
             / points.len() as f64;
         let search_radius = 0.25;
-        let cos_cone = (1.0 / (1.0 + s.friction.powi(2))).sqrt();
+        let cos_cone = s.cos_cone();
         let down = -Vector3::z();
         let evaluate = |pair: &Pair| -> Vec<GraspCandidate> {
             let mut out = Vec::new();
@@ -335,23 +342,20 @@ impl AntipodalGenerator {
         // Free space: sample each finger box at the grasp pose; none of it may lie deep behind what the
         // camera saw.
         if let Some(view) = view {
-            for f in &g.fingers {
-                let shift = f.opening_direction * (width / 2.0);
-                for b in f.boxes.iter().map(|b| b.shifted(shift)) {
-                    for k in 0..27 {
-                        let t = Vector3::new(
-                            (k % 3) as f64 / 2.0,
-                            ((k / 3) % 3) as f64 / 2.0,
-                            (k / 9) as f64 / 2.0,
-                        );
-                        let local = b.min + (b.max - b.min).component_mul(&t);
-                        let p = world_from_tcp * Point3::from(local);
-                        if view
-                            .depth_behind_surface(&p)
-                            .is_some_and(|d| d > s.max_hidden_depth)
-                        {
-                            return None;
-                        }
+            for b in &fingers_at_grasp {
+                for k in 0..27 {
+                    let t = Vector3::new(
+                        (k % 3) as f64 / 2.0,
+                        ((k / 3) % 3) as f64 / 2.0,
+                        (k / 9) as f64 / 2.0,
+                    );
+                    let local = b.min + (b.max - b.min).component_mul(&t);
+                    let p = world_from_tcp * Point3::from(local);
+                    if view
+                        .depth_behind_surface(&p)
+                        .is_some_and(|d| d > s.max_hidden_depth)
+                    {
+                        return None;
                     }
                 }
             }
