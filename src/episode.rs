@@ -14,7 +14,9 @@ use crate::grasp::{
     GripperModel, View,
 };
 use crate::math::{rotation_from_zy, to_pose, Iso};
-use crate::physics::{EngineKind, PhysicsEngine, PhysicsSettings};
+use crate::physics::{
+    EngineKind, InvariantBounds, PhysicsEngine, PhysicsInvariants, PhysicsSettings,
+};
 use crate::robot::{DlsIk, InverseKinematics, Robot};
 use crate::scene::{Layout, ObjectSpec, Scene};
 use crate::score::{judge, segmentation_iou, ExecutionTrace, FailureReason, ScoreSettings};
@@ -90,6 +92,8 @@ pub struct EpisodeSettings {
     pub grasp: AntipodalSettings,
     pub score: ScoreSettings,
     pub motion: MotionSettings,
+    /// Bounds of the per-episode physics invariants; crossing one scores the episode `sim_fault`.
+    pub invariants: InvariantBounds,
 }
 
 /// A robot prepared for episodes in one layout: mounted, with its gripper model and observation pose.
@@ -172,7 +176,8 @@ pub struct EpisodeRecord {
     pub object_rise_m: f64,
     pub hold_slip_m: f64,
     pub approach_push_m: f64,
-    pub max_penetration_m: f64,
+    /// Physics invariants measured during the episode (penetration, grip force, tracking, hold speed).
+    pub invariants: PhysicsInvariants,
     pub hold_contacts_on_part: usize,
     pub hold_contacts_off_part: usize,
     pub sim_time_s: f64,
@@ -219,7 +224,7 @@ impl EpisodeRecord {
             object_rise_m: 0.0,
             hold_slip_m: 0.0,
             approach_push_m: 0.0,
-            max_penetration_m: 0.0,
+            invariants: PhysicsInvariants::default(),
             hold_contacts_on_part: 0,
             hold_contacts_off_part: 0,
             sim_time_s: 0.0,
@@ -435,6 +440,14 @@ struct Executor<'a> {
     arm_cmd: Vec<f64>,
     width_cmd: f64,
     max_penetration: f64,
+    /// Where the deepest penetration happened: robot link, object part, phase.
+    deepest: Option<(usize, usize, &'static str)>,
+    /// The motion phase being executed (for diagnostics).
+    phase: &'static str,
+    max_tracking_error: f64,
+    /// Grip samples during the hold: (measured, commanded) squeeze force per finger (N).
+    hold_grip: Vec<(f64, f64)>,
+    max_hold_relative_speed: Option<f64>,
     steps: usize,
 }
 
@@ -460,10 +473,64 @@ impl Executor<'_> {
         self.steps += 1;
         if self.steps.is_multiple_of(10) {
             for c in self.engine.robot_object_contacts() {
-                self.max_penetration = self.max_penetration.max(c.depth);
+                if std::env::var("PROBE").is_ok() && c.depth > 0.003 && self.max_penetration < 0.003 {
+                    let tcp = self.world_from_tcp();
+                    let o = self.engine.object_pose();
+                    eprintln!("step {} phase {} tcp {:?} obj {:?}", self.steps, self.phase, tcp, o);
+                    for c in self.engine.robot_object_contacts() {
+                        let lp = o.inverse() * c.point;
+                        eprintln!("  link {} part {} depth {:.4} imp {:.3} n_obj {:?} p_obj {:?}", c.robot_link, c.part, c.depth, c.impulse/self.engine.dt(), (o.inverse()*c.normal_into_object).as_slice(), lp.coords.as_slice());
+                    }
+                }
+                if c.depth > self.max_penetration {
+                    self.max_penetration = c.depth;
+                    self.deepest = Some((c.robot_link, c.part, self.phase));
+                }
+            }
+        }
+        if self.steps.is_multiple_of(5) {
+            let q = self.rig.robot.arm_q(&self.engine.joint_positions());
+            for (m, c) in q.iter().zip(&self.arm_cmd) {
+                self.max_tracking_error = self.max_tracking_error.max((m - c).abs());
             }
         }
         Ok(())
+    }
+
+    /// Squeeze force per finger along its closing axis, measured from the contacts and commanded by
+    /// the finger servos (their force at the measured position, capped at the force limit), both
+    /// averaged over the fingers. `None` unless every finger touches the object.
+    fn grip_forces(&self, contacts: &[crate::physics::Contact]) -> Option<(f64, f64)> {
+        let robot = &self.rig.robot;
+        let q = self.engine.joint_positions();
+        let links = self.engine.link_poses();
+        let dt = self.engine.dt();
+        let target = robot.full_q(&self.arm_cmd, self.width_cmd);
+        let mut measured = 0.0;
+        let mut commanded = 0.0;
+        let fingers = robot
+            .model
+            .joints
+            .iter()
+            .filter(|j| j.dof.is_some_and(|d| robot.finger_dofs.contains(&d)));
+        let mut count = 0usize;
+        for j in fingers {
+            let dof = j.dof?;
+            let world_axis = links[j.parent] * j.parent_from_joint * j.axis.into_inner();
+            let mut touching = false;
+            for c in contacts.iter().filter(|c| c.robot_link == j.child) {
+                touching |= c.impulse > 0.0;
+                measured += c.impulse / dt * c.normal_into_object.dot(&world_axis).abs();
+            }
+            if !touching {
+                return None;
+            }
+            commanded += (robot.control.finger_stiffness * (target[dof] - q[dof]))
+                .abs()
+                .min(j.effort);
+            count += 1;
+        }
+        (count > 0).then(|| (measured / count as f64, commanded / count as f64))
     }
 
     /// Follows piecewise-linear arm waypoints under a minimum-jerk time scaling.
@@ -527,6 +594,24 @@ impl Executor<'_> {
         (1.875 * length / self.rig.robot.control.tool_speed).max(0.6)
     }
 
+    /// The invariants measured so far.
+    fn invariants(&self) -> PhysicsInvariants {
+        let n = self.hold_grip.len();
+        let mean = |f: fn(&(f64, f64)) -> f64| {
+            (n > 0).then(|| round6(self.hold_grip.iter().map(f).sum::<f64>() / n as f64))
+        };
+        PhysicsInvariants {
+            max_penetration_m: round6(self.max_penetration),
+            deepest_penetration: None,
+            grip_force_commanded_n: mean(|g| g.1),
+            grip_force_peak_n: (n > 0)
+                .then(|| round6(self.hold_grip.iter().map(|g| g.0).fold(0.0, f64::max))),
+            grip_force_mean_n: mean(|g| g.0),
+            max_tracking_error_rad: round6(self.max_tracking_error),
+            max_hold_relative_speed_mps: self.max_hold_relative_speed.map(round6),
+        }
+    }
+
     fn world_from_tcp(&self) -> Iso {
         self.engine.link_poses()[self.rig.robot.tcp_link] * self.rig.robot.tip_from_tcp
     }
@@ -561,7 +646,6 @@ fn run_stages(
     sim_time: &mut f64,
 ) -> Result<()> {
     let robot = &rig.robot;
-    let motion = &settings.motion;
     let Some(target_part) = resolve_part(object, &spec.part) else {
         rec.fail(
             FailureReason::SegmenterFault,
@@ -570,7 +654,6 @@ fn run_stages(
         return Ok(());
     };
     let scene = Scene::place(layout, object, spec.placement_seed);
-    let table_height = layout.table.top_height;
 
     // Settle, then move to the observation pose.
     let t = Instant::now();
@@ -583,10 +666,59 @@ fn run_stages(
         arm_cmd: robot.arm_q(&robot.home),
         width_cmd: robot.gripper.max_width,
         max_penetration: 0.0,
+        deepest: None,
+        phase: "settle",
+        max_tracking_error: 0.0,
+        hold_grip: Vec::new(),
+        max_hold_relative_speed: None,
         steps: 0,
     };
+    let result = observe_and_grasp(
+        &mut ex,
+        spec,
+        &scene,
+        target_part,
+        object,
+        settings,
+        rec,
+        t,
+    );
+    *sim_time = ex.engine.time();
+    rec.invariants = ex.invariants();
+    if let Some((link, part, phase)) = ex.deepest {
+        rec.invariants.deepest_penetration = Some(format!(
+            "{} into {} during {phase}",
+            robot.model.links[link].name, object.parts[part].name
+        ));
+    }
+    let violations = rec.invariants.violations(&settings.invariants);
+    if !violations.is_empty() {
+        rec.success = false;
+        rec.fail(FailureReason::SimFault, violations.join("; "));
+    }
+    result
+}
+
+/// Everything after the scene is built: observe, capture, segment, grasp, plan, execute, judge.
+#[allow(clippy::too_many_arguments)]
+fn observe_and_grasp(
+    ex: &mut Executor,
+    spec: &EpisodeSpec,
+    scene: &Scene,
+    target_part: usize,
+    object: &ObjectSpec,
+    settings: &EpisodeSettings,
+    rec: &mut EpisodeRecord,
+    t: Instant,
+) -> Result<()> {
+    let rig = ex.rig;
+    let robot = &rig.robot;
+    let motion = &settings.motion;
+    let layout = &scene.layout;
+    let table_height = layout.table.top_height;
     ex.pause(motion.settle, |_| {})?;
     let observe_arm = robot.arm_q(&rig.observe_q);
+    ex.phase = "observe";
     ex.move_to(&observe_arm, Fingers::Hold(robot.gripper.max_width))?;
     ex.pause(motion.observe_pause, |_| {})?;
     rec.settle_ms = ms(t);
@@ -597,7 +729,7 @@ fn run_stages(
     let sensor = spec.sensor.build();
     let true_links = ex.engine.link_poses();
     let object_at_capture = ex.engine.object_pose();
-    let geometry = SceneGeometry::new(&scene, &object_at_capture, robot, &true_links);
+    let geometry = SceneGeometry::new(scene, &object_at_capture, robot, &true_links);
     let (frame, labels) = sensor.capture(&geometry, &true_links[robot.camera_link], spec.seed);
     let believed_camera = robot.world_link_poses(&ex.engine.joint_positions())[robot.camera_link];
     let (cloud, truth) = back_project(
@@ -713,6 +845,7 @@ fn run_stages(
     // Execute: pregrasp, straight approach, close, lift, hold.
     let t = Instant::now();
     let width = plan.width;
+    ex.phase = "pregrasp";
     ex.move_to(
         &plan.pregrasp,
         Fingers::Ramp {
@@ -721,6 +854,7 @@ fn run_stages(
         },
     )?;
     let approach_len = motion.pregrasp_distance;
+    ex.phase = "approach";
     ex.follow(
         &plan.approach,
         ex.tool_duration(approach_len),
@@ -729,6 +863,7 @@ fn run_stages(
     )?;
     let push =
         (ex.engine.object_pose().translation.vector - object_at_capture.translation.vector).norm();
+    ex.phase = "close";
     ex.follow(
         &[ex.arm_cmd.clone(), ex.arm_cmd.clone()],
         motion.close_time,
@@ -739,6 +874,7 @@ fn run_stages(
         |_| {},
     )?;
     ex.pause(motion.close_pause, |_| {})?;
+    ex.phase = "lift";
     ex.follow(
         &plan.lift,
         ex.tool_duration(motion.lift_height),
@@ -749,25 +885,42 @@ fn run_stages(
     let mut slip: f64 = 0.0;
     let mut contacts = Vec::new();
     let mut k = 0usize;
+    let sample_every = 10;
+    let sample_dt = sample_every as f64 * ex.engine.dt();
+    let mut grip = Vec::new();
+    let mut speed: Option<f64> = None;
+    let mut last = tcp_from_object_start.translation.vector;
+    ex.phase = "hold";
     ex.pause(motion.hold, |e| {
         k += 1;
-        if k.is_multiple_of(10) {
-            let tcp_from_object = e.world_from_tcp().inverse() * e.engine.object_pose();
-            slip = slip.max(
-                (tcp_from_object.translation.vector - tcp_from_object_start.translation.vector)
-                    .norm(),
-            );
-            contacts.extend(e.engine.robot_object_contacts());
+        if k.is_multiple_of(sample_every) {
+            let now = (e.world_from_tcp().inverse() * e.engine.object_pose())
+                .translation
+                .vector;
+            let moved = (now - tcp_from_object_start.translation.vector).norm();
+            slip = slip.max(moved);
+            // Speed relative to the hand while the object still counts as held: a real slip out
+            // of the hand is scored `slipped`, not an invariant violation.
+            if moved <= settings.score.max_hold_slip {
+                let v = (now - last).norm() / sample_dt;
+                speed = Some(speed.map_or(v, |s: f64| s.max(v)));
+            }
+            last = now;
+            let sample = e.engine.robot_object_contacts();
+            if let Some(g) = e.grip_forces(&sample) {
+                grip.push(g);
+            }
+            contacts.extend(sample);
         }
     })?;
+    ex.hold_grip = grip;
+    ex.max_hold_relative_speed = speed;
     rec.execute_ms = ms(t);
-    *sim_time = ex.engine.time();
 
     let trace = ExecutionTrace {
         rise_end: ex.engine.object_pose().translation.z - object_at_capture.translation.z,
         hold_slip: slip,
         approach_push: push,
-        max_penetration: ex.max_penetration,
         hold_contacts: contacts,
     };
     let verdict = judge(&trace, target_part, &rig.finger_links, &settings.score);
@@ -777,7 +930,6 @@ fn run_stages(
     rec.object_rise_m = round6(trace.rise_end);
     rec.hold_slip_m = round6(trace.hold_slip);
     rec.approach_push_m = round6(trace.approach_push);
-    rec.max_penetration_m = round6(trace.max_penetration);
     rec.hold_contacts_on_part = trace
         .hold_contacts
         .iter()

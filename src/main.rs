@@ -6,7 +6,11 @@ use std::time::{SystemTime, UNIX_EPOCH};
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
+use partgrasp::physics::validate::{self, Bench};
+use partgrasp::physics::{EngineKind, PhysicsSettings};
 use partgrasp::report;
+use partgrasp::robot::Robot;
+use partgrasp::scene::{Layout, ObjectSpec};
 use partgrasp::scenario::Scenario;
 
 #[derive(Parser)]
@@ -45,6 +49,78 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Run the physics validation scenes (closed-form predictions vs what the engine does) and print
+    /// the predicted/measured table. Exits non-zero if any check fails.
+    ValidatePhysics {
+        /// Physics engine to validate.
+        #[arg(long, value_enum, default_value = "rapier")]
+        engine: EngineArg,
+        /// Robot folder (a parallel-jaw arm).
+        #[arg(long, default_value = "robots/franka_panda")]
+        robot: PathBuf,
+        /// Table layout.
+        #[arg(long, default_value = "scenes/tabletop.toml")]
+        layout: PathBuf,
+        /// Objects for the rest test (default: every object in scenes/objects).
+        #[arg(long)]
+        objects: Option<PathBuf>,
+        /// Print the checks as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum EngineArg {
+    Rapier,
+}
+
+impl From<EngineArg> for EngineKind {
+    fn from(e: EngineArg) -> Self {
+        match e {
+            EngineArg::Rapier => EngineKind::Rapier,
+        }
+    }
+}
+
+fn validate_physics(
+    engine: EngineArg,
+    robot: &Path,
+    layout: &Path,
+    objects: Option<PathBuf>,
+    json: bool,
+) -> Result<()> {
+    let robot = Robot::load(robot).with_context(|| format!("loading robot {}", robot.display()))?;
+    let layout =
+        Layout::load(layout).with_context(|| format!("loading layout {}", layout.display()))?;
+    let dir = objects.unwrap_or_else(|| PathBuf::from("scenes/objects"));
+    let mut paths: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .with_context(|| format!("listing {}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    paths.sort();
+    let objects = paths
+        .iter()
+        .map(|p| ObjectSpec::load(p).with_context(|| format!("loading object {}", p.display())))
+        .collect::<Result<Vec<_>>>()?;
+    let bench = Bench {
+        engine: engine.into(),
+        settings: PhysicsSettings::default(),
+        robot: &robot,
+        layout: &layout,
+    };
+    let checks = bench.all(&objects)?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&checks)?);
+    } else {
+        print!("{}", validate::table(&checks));
+    }
+    let failed = checks.iter().filter(|c| !c.pass).count();
+    if failed > 0 {
+        anyhow::bail!("{failed} physics validation checks failed");
+    }
+    Ok(())
 }
 
 /// UTC "YYYYMMDD-HHMMSS" from the system clock (civil-from-days, H. Hinnant's algorithm).
@@ -172,5 +248,12 @@ fn main() -> Result<()> {
             quiet,
             json,
         } => run(&scenario, &runs, out, threads, only, quiet, json),
+        Command::ValidatePhysics {
+            engine,
+            robot,
+            layout,
+            objects,
+            json,
+        } => validate_physics(engine, &robot, &layout, objects, json),
     }
 }

@@ -91,8 +91,6 @@ pub struct ExecutionTrace {
     pub approach_push: f64,
     /// Every robot–object contact sampled during the hold.
     pub hold_contacts: Vec<Contact>,
-    /// Deepest robot–object penetration seen (m).
-    pub max_penetration: f64,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]

@@ -1,11 +1,14 @@
 //! Physics engines behind [`PhysicsEngine`]. The episode drives the robot only through joint targets and
 //! reads back joint positions, link and object poses and contacts: it never learns which engine runs.
 
+pub mod invariants;
 mod rapier;
+pub mod validate;
 
 use nalgebra::{Point3, Vector3};
 use serde::{Deserialize, Serialize};
 
+pub use self::invariants::{InvariantBounds, PhysicsInvariants};
 pub use self::rapier::RapierEngine;
 use crate::error::Result;
 use crate::math::Iso;
@@ -42,6 +45,9 @@ pub struct PhysicsSettings {
     /// it stays off: we read contacts to score grasps.
     pub contact_recycling: bool,
     pub gravity: f64,
+    /// Friction coefficient of every robot link (pads included): rubber-like finger pads. The pair
+    /// friction follows [`pair_friction`].
+    pub robot_friction: f64,
 }
 
 impl Default for PhysicsSettings {
@@ -53,6 +59,7 @@ impl Default for PhysicsSettings {
             solver_iterations: 4,
             contact_recycling: false,
             gravity: 9.81,
+            robot_friction: 1.0,
         }
     }
 }
@@ -105,4 +112,30 @@ pub trait PhysicsEngine: Send {
     fn object_velocity(&self) -> (Vector3<f64>, Vector3<f64>);
     /// Current robot–object contacts (points within 1 mm or penetrating).
     fn robot_object_contacts(&self) -> Vec<Contact>;
+    /// Replaces the gravity vector (m/s², world frame). Validation scenes tilt it to make an incline
+    /// out of the flat table, or switch it on once a grip has settled.
+    fn set_gravity(&mut self, gravity: Vector3<f64>);
+    /// The object's kinetic energy and its potential energy under the current gravity, relative to
+    /// the world origin (J).
+    fn object_energy(&self) -> ObjectEnergy;
+}
+
+/// Mechanical energy of the object (J).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObjectEnergy {
+    pub kinetic: f64,
+    pub potential: f64,
+}
+
+impl ObjectEnergy {
+    pub fn total(&self) -> f64 {
+        self.kinetic + self.potential
+    }
+}
+
+/// The friction coefficient of a contact pair, the same rule for every engine: the mean of the two
+/// materials' coefficients (rapier's default combine rule; the MuJoCo compiler writes the same value
+/// into each explicit contact pair). Validation predictions use it, so a different rule would show.
+pub fn pair_friction(a: f64, b: f64) -> f64 {
+    0.5 * (a + b)
 }

@@ -7,7 +7,7 @@
 use nalgebra::{Point3, Vector3};
 use rapier3d::prelude::*;
 
-use super::{Contact, PhysicsEngine, PhysicsSettings};
+use super::{Contact, ObjectEnergy, PhysicsEngine, PhysicsSettings};
 use crate::error::{Error, Result};
 use crate::math::{from_gvec, from_pose, rotation_x_to, to_gvec, to_pose, Iso};
 use crate::robot::{JointKind, Robot};
@@ -41,6 +41,9 @@ impl Owner {
 
 struct MotorJoint {
     handle: MultibodyJointHandle,
+    /// Index of the URDF joint, and the joint it mimics (if any).
+    joint: usize,
+    mimic: Option<crate::robot::Mimic>,
     dof: usize,
     axis: JointAxis,
     stiffness: f32,
@@ -179,7 +182,7 @@ impl RapierEngine {
                         ColliderBuilder::new(shape)
                             .position(to_pose(&root_from_shape))
                             .density(0.0)
-                            .friction(1.0)
+                            .friction(settings.robot_friction as f32)
                             .user_data(Owner::Robot { link: l }.encode()),
                         body,
                         &mut world.bodies,
@@ -191,7 +194,12 @@ impl RapierEngine {
         };
         body_of_group(&mut world, &mut link_bodies, 0, true);
         let mut motors = Vec::new();
-        for joint in model.joints.iter().filter(|j| j.kind != JointKind::Fixed) {
+        for (joint_index, joint) in model
+            .joints
+            .iter()
+            .enumerate()
+            .filter(|(_, j)| j.kind != JointKind::Fixed)
+        {
             let child_body = body_of_group(&mut world, &mut link_bodies, joint.child, false);
             let (parent_body, body_from_parent) =
                 link_bodies[joint.parent].ok_or_else(|| Error::Physics {
@@ -230,6 +238,8 @@ impl RapierEngine {
                 })?;
             motors.push(MotorJoint {
                 handle,
+                joint: joint_index,
+                mimic: joint.mimic,
                 dof: joint.dof.expect("movable joint has a dof"),
                 axis,
                 stiffness: k as f32,
@@ -283,10 +293,51 @@ impl RapierEngine {
             .iter()
             .filter_map(|m| w.multibody_joints.get(m.handle).map(|(_, id)| (id, m.dof)))
             .collect();
+        let link_id = |joint: usize| {
+            self.motors
+                .iter()
+                .find(|m| m.joint == joint)
+                .and_then(|m| w.multibody_joints.get(m.handle))
+                .map(|(_, id)| id)
+        };
+        let couplings: Vec<(usize, usize, f64, f64, usize)> = self
+            .motors
+            .iter()
+            .filter_map(|m| {
+                let mimic = m.mimic?;
+                let axis = match m.axis {
+                    JointAxis::AngX => 3,
+                    _ => 0,
+                };
+                Some((
+                    link_id(mimic.joint)?,
+                    link_id(m.joint)?,
+                    mimic.multiplier,
+                    mimic.offset,
+                    axis,
+                ))
+            })
+            .collect();
         let Some((mb, _)) = w.multibody_joints.get_mut(first) else {
             return;
         };
         mb.set_self_contacts_enabled(false);
+        // URDF mimic joints (the Franka's second finger, a hand's coupled distal joints) become
+        // holonomic couplings q_follower = multiplier · q_leader + offset, solved with the contacts
+        // like a rack or tendon would be. Without one, two independently force-limited fingers let
+        // a squeezed box drift sideways in the hand (10 mm in 2 s under a 0.6 mrad tilt).
+        for &(leader, follower, multiplier, offset, axis) in &couplings {
+            mb.add_dof_coupling(MultibodyDofCoupling {
+                link1: leader,
+                dof1: 0,
+                axis1: axis,
+                link2: follower,
+                dof2: 0,
+                axis2: axis,
+                coeff: multiplier as f32,
+                offset: offset as f32,
+            });
+        }
         mb.forward_kinematics(&w.bodies, true);
         let mut disp = vec![0.0f32; mb.ndofs()];
         self.armature = vec![0.0; mb.ndofs()];
@@ -398,6 +449,31 @@ impl PhysicsEngine for RapierEngine {
         (from_gvec(b.linvel()), from_gvec(b.angvel()))
     }
 
+    fn set_gravity(&mut self, gravity: Vector3<f64>) {
+        self.world.gravity = to_gvec(&gravity);
+    }
+
+    fn object_energy(&self) -> ObjectEnergy {
+        let b = &self.world.bodies[self.object];
+        let m = b.mass() as f64;
+        let v = from_gvec(b.linvel());
+        // ½ Σ Iᵢ (ω·eᵢ)² over the principal axes eᵢ.
+        let local = &b.mass_properties().local_mprops;
+        let body_from_principal = b.rotation() * local.principal_inertia_local_frame;
+        let w_principal = body_from_principal.inverse() * b.angvel();
+        let i = local.principal_inertia();
+        let rot_ke = 0.5
+            * (i.x * w_principal.x * w_principal.x
+                + i.y * w_principal.y * w_principal.y
+                + i.z * w_principal.z * w_principal.z) as f64;
+        let com = from_gvec(b.center_of_mass());
+        let g = from_gvec(self.world.gravity);
+        ObjectEnergy {
+            kinetic: 0.5 * m * v.norm_squared() + rot_ke,
+            potential: -m * g.dot(&com),
+        }
+    }
+
     fn robot_object_contacts(&self) -> Vec<Contact> {
         let mut out = Vec::new();
         for &h in &self.object_colliders {
@@ -420,7 +496,14 @@ impl PhysicsEngine for RapierEngine {
                 for manifold in pair.manifolds() {
                     let n = from_gvec(manifold.data.normal);
                     let normal_into_object = if object_is_first { -n } else { n };
-                    for p in &manifold.points {
+                    // Only the points the solver used this step: a manifold keeps tracked points
+                    // that are not solver contacts, and their `impulse` is last step's (stale),
+                    // which read a 70 N grip on a capsule as 97 N.
+                    for sc in &manifold.data.solver_contacts {
+                        let id = (sc.contact_id[0] & !NEW_CONTACT_BIT) as usize;
+                        let Some(p) = manifold.points.get(id) else {
+                            continue;
+                        };
                         if p.dist > 0.001 {
                             continue;
                         }
