@@ -473,15 +473,6 @@ impl Executor<'_> {
         self.steps += 1;
         if self.steps.is_multiple_of(10) {
             for c in self.engine.robot_object_contacts() {
-                if std::env::var("PROBE").is_ok() && c.depth > 0.003 && self.max_penetration < 0.003 {
-                    let tcp = self.world_from_tcp();
-                    let o = self.engine.object_pose();
-                    eprintln!("step {} phase {} tcp {:?} obj {:?}", self.steps, self.phase, tcp, o);
-                    for c in self.engine.robot_object_contacts() {
-                        let lp = o.inverse() * c.point;
-                        eprintln!("  link {} part {} depth {:.4} imp {:.3} n_obj {:?} p_obj {:?}", c.robot_link, c.part, c.depth, c.impulse/self.engine.dt(), (o.inverse()*c.normal_into_object).as_slice(), lp.coords.as_slice());
-                    }
-                }
                 if c.depth > self.max_penetration {
                     self.max_penetration = c.depth;
                     self.deepest = Some((c.robot_link, c.part, self.phase));
@@ -673,16 +664,7 @@ fn run_stages(
         max_hold_relative_speed: None,
         steps: 0,
     };
-    let result = observe_and_grasp(
-        &mut ex,
-        spec,
-        &scene,
-        target_part,
-        object,
-        settings,
-        rec,
-        t,
-    );
+    let result = observe_and_grasp(&mut ex, spec, &scene, target_part, object, settings, rec, t);
     *sim_time = ex.engine.time();
     rec.invariants = ex.invariants();
     if let Some((link, part, phase)) = ex.deepest {

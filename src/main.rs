@@ -10,8 +10,8 @@ use partgrasp::physics::validate::{self, Bench};
 use partgrasp::physics::{EngineKind, PhysicsSettings};
 use partgrasp::report;
 use partgrasp::robot::Robot;
-use partgrasp::scene::{Layout, ObjectSpec};
 use partgrasp::scenario::Scenario;
+use partgrasp::scene::{Layout, ObjectSpec};
 
 #[derive(Parser)]
 #[command(

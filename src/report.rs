@@ -15,6 +15,9 @@ pub struct ObjectSummary {
     pub robot: String,
     pub episodes: usize,
     pub successes: usize,
+    /// Episodes whose physics crossed an invariant bound (scored `sim_fault`, neither success nor
+    /// a grasp failure).
+    pub sim_faults: usize,
     pub mean_seg_iou: Option<f64>,
     pub failures: BTreeMap<String, usize>,
 }
@@ -48,6 +51,10 @@ pub fn summarize(records: &[EpisodeRecord]) -> Vec<ObjectSummary> {
                 part: rs[0].part.clone(),
                 episodes: rs.len(),
                 successes: rs.iter().filter(|r| r.success).count(),
+                sim_faults: rs
+                    .iter()
+                    .filter(|r| r.failure == Some(crate::score::FailureReason::SimFault))
+                    .count(),
                 mean_seg_iou: (!ious.is_empty())
                     .then(|| ious.iter().sum::<f64>() / ious.len() as f64),
                 failures,
@@ -64,8 +71,8 @@ pub fn table(records: &[EpisodeRecord]) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "{:<16} {:<10} {:<14} {:>8} {:>9} {:>8}  failures",
-        "object", "part", "robot", "episodes", "success", "seg IoU"
+        "{:<16} {:<10} {:<14} {:>8} {:>9} {:>8} {:>10}  failures",
+        "object", "part", "robot", "episodes", "success", "seg IoU", "sim faults"
     );
     for r in &rows {
         let failures = if r.failures.is_empty() {
@@ -79,7 +86,7 @@ pub fn table(records: &[EpisodeRecord]) -> String {
         };
         let _ = writeln!(
             s,
-            "{:<16} {:<10} {:<14} {:>8} {:>8.1}% {:>8}  {}",
+            "{:<16} {:<10} {:<14} {:>8} {:>8.1}% {:>8} {:>10}  {}",
             r.object,
             r.part,
             r.robot,
@@ -87,6 +94,7 @@ pub fn table(records: &[EpisodeRecord]) -> String {
             100.0 * r.success_rate(),
             r.mean_seg_iou
                 .map_or("-".to_string(), |v| format!("{v:.3}")),
+            r.sim_faults,
             failures
         );
     }

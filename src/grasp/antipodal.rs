@@ -44,6 +44,9 @@ pub struct AntipodalSettings {
     pub min_points_between: usize,
     /// Radius for normal estimation (m).
     pub normal_radius: f64,
+    /// Score weight of pad coverage (the fraction of the pad face the part fills). Pinching a mug
+    /// handle's corner with half a pad let the mug pivot and drove the pad 3–4 mm into the handle.
+    pub coverage_weight: f64,
     pub top_k: usize,
 }
 
@@ -62,6 +65,7 @@ impl Default for AntipodalSettings {
             table_clearance: 0.003,
             min_points_between: 4,
             normal_radius: 0.007,
+            coverage_weight: 1.0,
             top_k: 16,
         }
     }
@@ -234,7 +238,7 @@ impl GraspGenerator for AntipodalGenerator {
                     let tcp = center + approach * depth;
                     let world_from_tcp =
                         Iso::from_parts(nalgebra::Translation3::from(tcp.coords), rotation);
-                    if let Some((between, _)) = self.check(
+                    if let Some((between, _, coverage)) = self.check(
                         &world_from_tcp,
                         width,
                         points,
@@ -249,7 +253,11 @@ impl GraspGenerator for AntipodalGenerator {
                         // A horizontal closing axis lets gravity load the pads tangentially and keeps both
                         // fingers at one height: the canonical table-top pinch.
                         let level = 1.0 - closing.z.abs();
-                        let score = pair.quality + 0.5 * fill + 0.6 * vertical + 0.6 * level
+                        let score = pair.quality
+                            + 0.5 * fill
+                            + 0.6 * vertical
+                            + 0.6 * level
+                            + s.coverage_weight * coverage
                             - 2.0 * off_center;
                         out.push(GraspCandidate {
                             world_from_tcp,
@@ -298,7 +306,10 @@ impl GraspGenerator for AntipodalGenerator {
 
 impl AntipodalGenerator {
     /// Collision and content check of one grasp. Returns (part points between the pads, other points
-    /// between the pads) when the gripper, swept along the approach, touches neither cloud nor table.
+    /// between the pads, pad coverage) when the gripper, swept along the approach, touches neither
+    /// cloud nor table. Pad coverage is the fraction of a 3×3 grid over the pad face that part points
+    /// fill: a pinch whose pads bear on the part over their whole face rather than on an end or a
+    /// corner, which lets the part pivot in the grip.
     #[allow(clippy::too_many_arguments)]
     fn check(
         &self,
@@ -309,7 +320,7 @@ impl AntipodalGenerator {
         mask: &[bool],
         table_height: f64,
         view: Option<&super::View>,
-    ) -> Option<(usize, usize)> {
+    ) -> Option<(usize, usize, f64)> {
         let s = &self.settings;
         let g = &self.gripper;
         let tcp_from_world = world_from_tcp.inverse();
@@ -376,6 +387,7 @@ impl AntipodalGenerator {
         let half_gap = width / 2.0;
         let mut between_part = 0;
         let mut between_other = 0;
+        let mut covered = [false; 9];
         for &i in near {
             let p = (tcp_from_world * points[i]).coords;
             if swept_palm
@@ -395,12 +407,20 @@ impl AntipodalGenerator {
             if p.x >= xmin && p.x <= xmax && p.z >= zmin && p.z <= zmax && p.y.abs() < half_gap {
                 if mask[i] {
                     between_part += 1;
+                    let cell = |v: f64, lo: f64, hi: f64| {
+                        (((v - lo) / (hi - lo).max(1e-9) * 3.0) as usize).min(2)
+                    };
+                    covered[cell(p.x, xmin, xmax) + 3 * cell(p.z, zmin, zmax)] = true;
                 } else {
                     between_other += 1;
                 }
             }
         }
-        (between_part >= s.min_points_between && between_other <= 1)
-            .then_some((between_part, between_other))
+        let coverage = covered.iter().filter(|c| **c).count() as f64 / 9.0;
+        (between_part >= s.min_points_between && between_other <= 1).then_some((
+            between_part,
+            between_other,
+            coverage,
+        ))
     }
 }

@@ -490,9 +490,35 @@ impl PhysicsEngine for RapierEngine {
                 let Some(Owner::Robot { link }) = self.collider_owner(other) else {
                     continue;
                 };
-                let Some(c1) = self.world.colliders.get(pair.collider1) else {
+                let (Some(c1), Some(c2)) = (
+                    self.world.colliders.get(pair.collider1),
+                    self.world.colliders.get(pair.collider2),
+                ) else {
                     continue;
                 };
+                // Penetration that two independent algorithms agree on: the narrow phase's manifold
+                // (polygonal feature maps) and a GJK/EPA contact query on the posed shapes. Each of
+                // them misreports some capsule–cuboid poses: a manifold put points 23 mm "deep" while
+                // both pads sat on a 16 mm handle's surface, and the query called a pad 26 mm deep
+                // that was 0.99 mm clear (checked by hand) while the manifold said 1.1 mm. A real
+                // penetration shows in both.
+                let query_depth = parry3d::query::contact(
+                    c1.position(),
+                    c1.shape(),
+                    c2.position(),
+                    c2.shape(),
+                    0.0,
+                )
+                .ok()
+                .flatten()
+                .map_or(0.0, |c| (-c.dist as f64).max(0.0));
+                let manifold_depth = pair
+                    .manifolds()
+                    .iter()
+                    .flat_map(|m| m.points.iter())
+                    .map(|p| -p.dist as f64)
+                    .fold(0.0, f64::max);
+                let pair_depth = query_depth.min(manifold_depth);
                 for manifold in pair.manifolds() {
                     let n = from_gvec(manifold.data.normal);
                     let normal_into_object = if object_is_first { -n } else { n };
@@ -513,7 +539,7 @@ impl PhysicsEngine for RapierEngine {
                             part,
                             point: Point3::from(from_gvec(world_p)),
                             normal_into_object,
-                            depth: (-p.dist as f64).max(0.0),
+                            depth: pair_depth,
                             impulse: p.data.impulse as f64,
                         });
                     }

@@ -152,13 +152,7 @@ impl Bench<'_> {
 
     /// As [`Bench::grip_box`], for any single-body object whose frame is centred between the pads
     /// and whose width along the closing axis (world y) is `width`.
-    pub fn grip(
-        &self,
-        object: ObjectSpec,
-        width: f64,
-        force: f64,
-        hold: f64,
-    ) -> Result<GripTrace> {
+    pub fn grip(&self, object: ObjectSpec, width: f64, force: f64, hold: f64) -> Result<GripTrace> {
         let mut robot = self.mounted_robot();
         for j in robot.model.joints.iter_mut() {
             if j.dof.is_some_and(|d| robot.finger_dofs.contains(&d)) {
@@ -271,28 +265,23 @@ impl Bench<'_> {
     /// commanded force within 10 %.
     pub fn contact_stiffness(&self) -> Result<Vec<Check>> {
         let force = self.robot.gripper.max_force;
-        let trace = self.grip_box(force, 0.5, 0.6, 1.0)?;
-        let case = format!("F {force:.0} N/finger, 0.5 kg box");
-        Ok(vec![
-            Check {
-                scene: "contact stiffness",
-                case: case.clone(),
-                quantity: "max pad penetration (mm)",
-                predicted: "0".into(),
-                measured: format!("{:.3}", trace.max_penetration * 1e3),
-                tolerance: "< 1 mm".into(),
-                pass: trace.max_penetration < 0.001,
-            },
-            Check {
-                scene: "contact stiffness",
-                case,
-                quantity: "mean normal force per finger (N)",
-                predicted: format!("{force:.1}"),
-                measured: format!("{:.2} (peak {:.2})", trace.mean_force, trace.peak_force),
-                tolerance: "± 10 %".into(),
-                pass: (trace.mean_force - force).abs() <= 0.1 * force,
-            },
-        ])
+        let mut out = Vec::new();
+        let radius = 0.014;
+        let mut handle = box_object("round handle", Vector3::new(0.01, 0.01, 0.01), 0.3, 0.6);
+        handle.parts[0].shapes[0].1 = SharedShape::capsule_x(0.1, radius as f32);
+        for (case, trace) in [
+            (
+                format!("F {force:.0} N/finger, 0.5 kg box"),
+                self.grip_box(force, 0.5, 0.6, 1.0)?,
+            ),
+            (
+                format!("F {force:.0} N/finger, 28 mm round handle"),
+                self.grip(handle, 2.0 * radius, force, 1.0)?,
+            ),
+        ] {
+            out.extend(stiffness_checks(case, force, &trace));
+        }
+        Ok(out)
     }
 
     /// The friction the engine gives robot links (the pads).
@@ -350,7 +339,7 @@ impl Bench<'_> {
         Ok(Check {
             scene: "drop",
             case: "0.2 kg box, corner first from 10 cm".into(),
-            quantity: "max energy gain (mJ)".into(),
+            quantity: "max energy gain (mJ)",
             predicted: "≤ 0".into(),
             measured: format!("{:.3}", gain * 1e3),
             tolerance: format!("≤ {:.3} mJ", released * 1e-3 * 1e3),
@@ -435,7 +424,11 @@ impl Bench<'_> {
         }
         let held = payload && {
             let tcp = engine.link_poses()[robot.tcp_link] * robot.tip_from_tcp;
-            (tcp.inverse() * engine.object_pose()).translation.vector.norm() < 0.01
+            (tcp.inverse() * engine.object_pose())
+                .translation
+                .vector
+                .norm()
+                < 0.01
         };
         Ok(Check {
             scene: "joint tracking",
@@ -481,6 +474,29 @@ impl Bench<'_> {
         out.push(self.joint_tracking(true, bound)?);
         Ok(out)
     }
+}
+
+fn stiffness_checks(case: String, force: f64, trace: &GripTrace) -> Vec<Check> {
+    vec![
+        Check {
+            scene: "contact stiffness",
+            case: case.clone(),
+            quantity: "max pad penetration (mm)",
+            predicted: "0".into(),
+            measured: format!("{:.3}", trace.max_penetration * 1e3),
+            tolerance: "< 1 mm".into(),
+            pass: trace.max_penetration < 0.001,
+        },
+        Check {
+            scene: "contact stiffness",
+            case,
+            quantity: "mean normal force per finger (N)",
+            predicted: format!("{force:.1}"),
+            measured: format!("{:.2} (peak {:.2})", trace.mean_force, trace.peak_force),
+            tolerance: "± 10 %".into(),
+            pass: (trace.mean_force - force).abs() <= 0.1 * force,
+        },
+    ]
 }
 
 /// What a squeezed box did during the hold.

@@ -1,0 +1,167 @@
+//! Physics that tells the truth: every validation scene matches its closed-form prediction on rapier,
+//! the checks fail where the physics is wrong (rapier's default contact softness), and the per-episode
+//! invariants turn such an episode into `sim_fault` instead of a success.
+
+mod common;
+
+use nalgebra::Vector3;
+use parry3d::shape::SharedShape;
+use partgrasp::episode::EpisodeSettings;
+use partgrasp::physics::validate::{self, box_object, Bench};
+use partgrasp::physics::{EngineKind, PhysicsInvariants, PhysicsSettings};
+use partgrasp::scenario::Scenario;
+use partgrasp::score::FailureReason;
+
+fn bench_with<'a>(
+    settings: PhysicsSettings,
+    robot: &'a partgrasp::robot::Robot,
+    layout: &'a partgrasp::scene::Layout,
+) -> Bench<'a> {
+    Bench {
+        engine: EngineKind::Rapier,
+        settings,
+        robot,
+        layout,
+    }
+}
+
+/// rapier's own defaults for contact softness (30 Hz, damping ratio 10), as measured in
+/// dependencies.md: a pad sank ~25 mm and the grip halved while lifts still "passed".
+fn rapier_default_softness() -> PhysicsSettings {
+    PhysicsSettings {
+        contact_natural_frequency: 30.0,
+        contact_damping_ratio: 10.0,
+        ..PhysicsSettings::default()
+    }
+}
+
+#[test]
+fn every_validation_scene_matches_its_prediction() {
+    let layout = common::layout();
+    let robot = common::panda_rig(&layout).robot;
+    let objects: Vec<_> = ["mug", "hammer", "pot_lid"]
+        .iter()
+        .map(|n| common::object(n))
+        .collect();
+    let checks = bench_with(PhysicsSettings::default(), &robot, &layout)
+        .all(&objects)
+        .unwrap();
+    print!("{}", validate::table(&checks));
+    let scenes: std::collections::BTreeSet<&str> = checks.iter().map(|c| c.scene).collect();
+    for scene in [
+        "incline",
+        "friction hold",
+        "contact stiffness",
+        "rest",
+        "drop",
+        "joint tracking",
+    ] {
+        assert!(scenes.contains(scene), "scene {scene} missing");
+    }
+    let failed: Vec<_> = checks.iter().filter(|c| !c.pass).collect();
+    assert!(failed.is_empty(), "failed checks: {failed:#?}");
+}
+
+#[test]
+fn contact_stiffness_check_fails_with_rapier_default_softness() {
+    let layout = common::layout();
+    let robot = common::panda_rig(&layout).robot;
+    let checks = bench_with(rapier_default_softness(), &robot, &layout)
+        .contact_stiffness()
+        .unwrap();
+    print!("{}", validate::table(&checks));
+    assert!(
+        checks.iter().any(|c| !c.pass),
+        "the stiffness check must catch soft contacts"
+    );
+}
+
+#[test]
+fn stale_manifold_impulses_do_not_inflate_grip_force() {
+    // Tracked manifold points that are not solver contacts keep last step's impulse: summing them
+    // read a 70 N grip on a 28 mm round handle as 97 N.
+    let layout = common::layout();
+    let robot = common::panda_rig(&layout).robot;
+    let bench = bench_with(PhysicsSettings::default(), &robot, &layout);
+    for radius in [0.014f32, 0.008] {
+        let mut handle = box_object("handle", Vector3::new(0.01, 0.01, 0.01), 0.3, 0.6);
+        handle.parts[0].shapes[0].1 = SharedShape::capsule_x(0.1, radius);
+        let trace = bench.grip(handle, 2.0 * radius as f64, 70.0, 1.0).unwrap();
+        assert!(
+            (trace.mean_force - 70.0).abs() < 3.5 && trace.peak_force < 77.0,
+            "radius {radius}: grip read {:.1} N (peak {:.1}) for 70 N commanded",
+            trace.mean_force,
+            trace.peak_force
+        );
+        assert!(trace.max_penetration < 0.001);
+    }
+}
+
+#[test]
+fn coupled_fingers_keep_a_squeezed_box_centred() {
+    // Two independently force-limited fingers let a box drift 10 mm along the closing axis in 2 s;
+    // the mimic coupling holds it.
+    let layout = common::layout();
+    let robot = common::panda_rig(&layout).robot;
+    let trace = bench_with(PhysicsSettings::default(), &robot, &layout)
+        .grip_box(10.0, 0.3, 0.2, 2.0)
+        .unwrap();
+    assert!(
+        trace.max_slip < 0.002,
+        "box moved {:.2} mm in the hand",
+        trace.max_slip * 1e3
+    );
+}
+
+#[test]
+fn invariants_turn_a_soft_contact_episode_into_sim_fault() {
+    let scenario = Scenario::load(&common::root().join("scenarios/smoke.toml")).unwrap();
+    let spec = scenario
+        .specs
+        .iter()
+        .find(|s| s.episode_id.starts_with("hammer") && s.placement == 0)
+        .unwrap()
+        .clone();
+    let stiff = scenario.run_one(&spec);
+    assert!(stiff.success, "the reference episode succeeds: {stiff:?}");
+    let bounds = EpisodeSettings::default().invariants;
+    assert!(stiff.invariants.violations(&bounds).is_empty());
+
+    let mut soft = scenario;
+    soft.settings.physics = rapier_default_softness();
+    let rec = soft.run_one(&spec);
+    println!("{:?}", rec.invariants);
+    assert_eq!(rec.failure, Some(FailureReason::SimFault), "{rec:?}");
+    assert!(!rec.success);
+    assert!(
+        rec.failure_detail
+            .as_deref()
+            .is_some_and(|d| d.contains("penetration")),
+        "{:?}",
+        rec.failure_detail
+    );
+}
+
+#[test]
+fn violations_name_each_crossed_bound() {
+    let bounds = EpisodeSettings::default().invariants;
+    let fine = PhysicsInvariants {
+        max_penetration_m: 0.0005,
+        grip_force_commanded_n: Some(70.0),
+        grip_force_mean_n: Some(69.0),
+        grip_force_peak_n: Some(71.0),
+        max_tracking_error_rad: 0.002,
+        max_hold_relative_speed_mps: Some(0.01),
+        ..Default::default()
+    };
+    assert!(fine.violations(&bounds).is_empty());
+    let bad = PhysicsInvariants {
+        max_penetration_m: 0.025,
+        grip_force_mean_n: Some(35.0),
+        max_tracking_error_rad: 0.3,
+        max_hold_relative_speed_mps: Some(3.0),
+        ..fine.clone()
+    };
+    let v = bad.violations(&bounds);
+    assert_eq!(v.len(), 4, "{v:?}");
+}
