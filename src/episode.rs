@@ -13,7 +13,8 @@ use crate::grasp::{
     AntipodalGenerator, AntipodalSettings, GraspCandidate, GraspGenerator, GraspRequest,
     GripperModel, View,
 };
-use crate::math::{rotation_from_zy, to_pose, Iso};
+use crate::math::{min_jerk, rotation_from_zy, to_pose, Iso};
+use crate::physics::invariants::finger_squeeze;
 use crate::physics::{
     EngineKind, InvariantBounds, PhysicsEngine, PhysicsInvariants, PhysicsSettings,
 };
@@ -121,13 +122,7 @@ impl RobotRig {
         let seed = robot.arm_q(&robot.home);
         let arm_q = DlsIk::default().solve(&robot.model, &robot.arm, &base_from_tcp, &seed, 0)?;
         let observe_q = robot.full_q(&arm_q, robot.gripper.max_width);
-        let finger_links = robot
-            .model
-            .joints
-            .iter()
-            .filter(|j| j.dof.is_some_and(|d| robot.finger_dofs.contains(&d)))
-            .map(|j| j.child)
-            .collect();
+        let finger_links = robot.finger_joints().map(|j| j.child).collect();
         Ok(RobotRig {
             gripper: GripperModel::from_robot(&robot),
             robot,
@@ -246,14 +241,6 @@ impl EpisodeRecord {
 
 fn ms(t: Instant) -> f64 {
     (t.elapsed().as_secs_f64() * 1e3 * 1000.0).round() / 1000.0
-}
-
-/// Minimum-jerk time scaling: s(τ) and ds/dτ for τ ∈ [0, 1].
-fn min_jerk(tau: f64) -> (f64, f64) {
-    let t = tau.clamp(0.0, 1.0);
-    let s = t * t * t * (10.0 - 15.0 * t + 6.0 * t * t);
-    let ds = 30.0 * t * t * (1.0 - 2.0 * t + t * t);
-    (s, ds)
 }
 
 /// A planned grasp: arm configurations for the pregrasp, the straight approach and the lift.
@@ -488,40 +475,30 @@ impl Executor<'_> {
         Ok(())
     }
 
-    /// Squeeze force per finger along its closing axis, measured from the contacts and commanded by
-    /// the finger servos (their force at the measured position, capped at the force limit), both
-    /// averaged over the fingers. `None` unless every finger touches the object.
+    /// Squeeze force per finger: measured ([`finger_squeeze`]) and commanded by the finger servos
+    /// (their force at the measured position, capped at the force limit), both averaged over the
+    /// fingers. `None` unless every finger touches the object.
     fn grip_forces(&self, contacts: &[crate::physics::Contact]) -> Option<(f64, f64)> {
         let robot = &self.rig.robot;
+        let measured =
+            finger_squeeze(robot, &self.engine.link_poses(), contacts, self.engine.dt())?;
         let q = self.engine.joint_positions();
-        let links = self.engine.link_poses();
-        let dt = self.engine.dt();
         let target = robot.full_q(&self.arm_cmd, self.width_cmd);
-        let mut measured = 0.0;
-        let mut commanded = 0.0;
-        let fingers = robot
-            .model
-            .joints
-            .iter()
-            .filter(|j| j.dof.is_some_and(|d| robot.finger_dofs.contains(&d)));
-        let mut count = 0usize;
-        for j in fingers {
-            let dof = j.dof?;
-            let world_axis = links[j.parent] * j.parent_from_joint * j.axis.into_inner();
-            let mut touching = false;
-            for c in contacts.iter().filter(|c| c.robot_link == j.child) {
-                touching |= c.impulse > 0.0;
-                measured += c.impulse / dt * c.normal_into_object.dot(&world_axis).abs();
-            }
-            if !touching {
-                return None;
-            }
-            commanded += (robot.control.finger_stiffness * (target[dof] - q[dof]))
-                .abs()
-                .min(j.effort);
-            count += 1;
-        }
-        (count > 0).then(|| (measured / count as f64, commanded / count as f64))
+        let commanded: Vec<f64> = robot
+            .finger_joints()
+            .filter_map(|j| {
+                let dof = j.dof?;
+                Some(
+                    (robot.control.finger_stiffness * (target[dof] - q[dof]))
+                        .abs()
+                        .min(j.effort),
+                )
+            })
+            .collect();
+        Some((
+            measured,
+            commanded.iter().sum::<f64>() / commanded.len().max(1) as f64,
+        ))
     }
 
     /// Follows piecewise-linear arm waypoints under a minimum-jerk time scaling.
@@ -585,15 +562,20 @@ impl Executor<'_> {
         (1.875 * length / self.rig.robot.control.tool_speed).max(0.6)
     }
 
-    /// The invariants measured so far.
-    fn invariants(&self) -> PhysicsInvariants {
+    /// The invariants measured so far; `object` names the part of the deepest penetration.
+    fn invariants(&self, object: &ObjectSpec) -> PhysicsInvariants {
         let n = self.hold_grip.len();
         let mean = |f: fn(&(f64, f64)) -> f64| {
             (n > 0).then(|| round6(self.hold_grip.iter().map(f).sum::<f64>() / n as f64))
         };
         PhysicsInvariants {
             max_penetration_m: round6(self.max_penetration),
-            deepest_penetration: None,
+            deepest_penetration: self.deepest.map(|(link, part, phase)| {
+                format!(
+                    "{} into {} during {phase}",
+                    self.rig.robot.model.links[link].name, object.parts[part].name
+                )
+            }),
             grip_force_commanded_n: mean(|g| g.1),
             grip_force_peak_n: (n > 0)
                 .then(|| round6(self.hold_grip.iter().map(|g| g.0).fold(0.0, f64::max))),
@@ -666,13 +648,7 @@ fn run_stages(
     };
     let result = observe_and_grasp(&mut ex, spec, &scene, target_part, object, settings, rec, t);
     *sim_time = ex.engine.time();
-    rec.invariants = ex.invariants();
-    if let Some((link, part, phase)) = ex.deepest {
-        rec.invariants.deepest_penetration = Some(format!(
-            "{} into {} during {phase}",
-            robot.model.links[link].name, object.parts[part].name
-        ));
-    }
+    rec.invariants = ex.invariants(object);
     let violations = rec.invariants.violations(&settings.invariants);
     if !violations.is_empty() {
         rec.success = false;

@@ -92,3 +92,11 @@ pub fn rotation_from_zy(z: &Vector3<f64>, y_hint: &Vector3<f64>) -> UnitQuaterni
     let m = nalgebra::Matrix3::from_columns(&[x, y, z]);
     UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(m))
 }
+
+/// Minimum-jerk time scaling: s(τ) and ds/dτ for τ ∈ [0, 1].
+pub fn min_jerk(tau: f64) -> (f64, f64) {
+    let t = tau.clamp(0.0, 1.0);
+    let s = t * t * t * (10.0 - 15.0 * t + 6.0 * t * t);
+    let ds = 30.0 * t * t * (1.0 - 2.0 * t + t * t);
+    (s, ds)
+}

@@ -160,10 +160,8 @@ impl GripperModel {
                 .collect()
         };
         let palm = palm_links.iter().flat_map(|&l| boxes_of(l, None)).collect();
-        let fingers = model
-            .joints
-            .iter()
-            .filter(|j| j.dof.is_some_and(|d| robot.finger_dofs.contains(&d)))
+        let fingers = robot
+            .finger_joints()
             .map(|j| {
                 let frame = tcp_from_base * poses[j.parent] * j.parent_from_joint;
                 FingerModel {

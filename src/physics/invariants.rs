@@ -4,6 +4,31 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::Contact;
+use crate::math::Iso;
+use crate::robot::Robot;
+
+/// Squeeze force per finger (N): each finger's contact normal forces projected on its closing axis,
+/// averaged over the fingers. `None` unless every finger touches the object. The validation scenes
+/// and the per-episode grip invariant both measure the grip with this.
+pub fn finger_squeeze(robot: &Robot, links: &[Iso], contacts: &[Contact], dt: f64) -> Option<f64> {
+    let mut total = 0.0;
+    let mut fingers = 0usize;
+    for j in robot.finger_joints() {
+        let world_axis = links[j.parent] * j.parent_from_joint * j.axis.into_inner();
+        let mut touching = false;
+        for c in contacts.iter().filter(|c| c.robot_link == j.child) {
+            touching |= c.impulse > 0.0;
+            total += c.impulse / dt * c.normal_into_object.dot(&world_axis).abs();
+        }
+        if !touching {
+            return None;
+        }
+        fingers += 1;
+    }
+    (fingers > 0).then(|| total / fingers as f64)
+}
+
 /// Bounds of the per-episode invariants. Defaults come from the validation scenes
 /// (`partgrasp validate-physics`; README table), with margin for contact on curved parts.
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]

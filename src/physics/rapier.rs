@@ -214,7 +214,7 @@ impl RapierEngine {
                 JointKind::Revolute => (JointAxesMask::LOCKED_REVOLUTE_AXES, JointAxis::AngX),
                 _ => (JointAxesMask::LOCKED_PRISMATIC_AXES, JointAxis::LinX),
             };
-            let is_finger = joint.dof.is_some_and(|d| robot.finger_dofs.contains(&d));
+            let is_finger = robot.is_finger_joint(joint);
             let (k, c) = if is_finger {
                 (robot.control.finger_stiffness, robot.control.finger_damping)
             } else {
@@ -490,6 +490,14 @@ impl PhysicsEngine for RapierEngine {
                 let Some(Owner::Robot { link }) = self.collider_owner(other) else {
                     continue;
                 };
+                // Only solver contacts become `Contact`s: skip the depth query for pairs without.
+                if pair
+                    .manifolds()
+                    .iter()
+                    .all(|m| m.data.solver_contacts.is_empty())
+                {
+                    continue;
+                }
                 let (Some(c1), Some(c2)) = (
                     self.world.colliders.get(pair.collider1),
                     self.world.colliders.get(pair.collider2),

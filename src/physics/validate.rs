@@ -14,9 +14,10 @@ use nalgebra::{Translation3, UnitQuaternion, Vector3};
 use parry3d::shape::SharedShape;
 use serde::Serialize;
 
+use super::invariants::finger_squeeze;
 use super::{pair_friction, EngineKind, PhysicsEngine, PhysicsSettings};
 use crate::error::Result;
-use crate::math::{rotation_from_zy, Iso};
+use crate::math::{min_jerk, rotation_from_zy, Iso};
 use crate::robot::{DlsIk, InverseKinematics, Robot};
 use crate::scene::{Layout, ObjectSpec, Part, Scene};
 
@@ -88,6 +89,50 @@ impl Bench<'_> {
         robot
     }
 
+    /// world_from_tcp with the hand pointing straight down at (x, 0, table top + height), fingers
+    /// closing along world y, and the arm configuration reaching it.
+    fn hand_down(&self, robot: &Robot, x: f64, height: f64) -> Result<(Iso, Vec<f64>)> {
+        let world_from_tcp = Iso::from_parts(
+            Translation3::new(x, 0.0, self.layout.table.top_height + height),
+            rotation_from_zy(&-Vector3::z(), &Vector3::y()),
+        );
+        let base_from_tcp = robot.world_from_base.inverse() * world_from_tcp;
+        let arm_q = DlsIk::default().solve(
+            &robot.model,
+            &robot.arm,
+            &base_from_tcp,
+            &robot.arm_q(&robot.home),
+            0,
+        )?;
+        Ok((world_from_tcp, arm_q))
+    }
+
+    /// In zero gravity, shuts the fingers on the object floating between the pads (target fully
+    /// closed, so each finger pushes at its force limit once it touches), then ramps gravity in
+    /// over 0.5 s so the only new load is m·g, with no lift transient. `before_ramp` runs once the
+    /// grip has settled.
+    fn close_then_ramp_gravity(
+        &self,
+        engine: &mut dyn PhysicsEngine,
+        robot: &Robot,
+        arm_q: &[f64],
+        mut before_ramp: impl FnMut(&dyn PhysicsEngine),
+    ) -> Result<()> {
+        engine.set_gravity(Vector3::zeros());
+        let shut = robot.full_q(arm_q, 0.0);
+        engine.set_joint_targets(&shut, &vec![0.0; shut.len()]);
+        for _ in 0..self.steps(0.6) {
+            engine.step()?;
+        }
+        before_ramp(engine);
+        let ramp = self.steps(0.5);
+        for k in 1..=ramp {
+            engine.set_gravity(Vector3::new(0.0, 0.0, -G * k as f64 / ramp as f64));
+            engine.step()?;
+        }
+        Ok(())
+    }
+
     /// The block rests on the table for 0.2 s, then gravity tilts by θ about the world y axis and the
     /// block's travel over `duration` gives its acceleration (x = ½·a·t² from rest).
     pub fn incline(&self, mu: f64, theta_deg: f64) -> Result<Check> {
@@ -154,25 +199,13 @@ impl Bench<'_> {
     /// and whose width along the closing axis (world y) is `width`.
     pub fn grip(&self, object: ObjectSpec, width: f64, force: f64, hold: f64) -> Result<GripTrace> {
         let mut robot = self.mounted_robot();
-        for j in robot.model.joints.iter_mut() {
-            if j.dof.is_some_and(|d| robot.finger_dofs.contains(&d)) {
-                j.effort = force;
-            }
+        let finger_joints: Vec<usize> = (0..robot.model.joints.len())
+            .filter(|&j| robot.is_finger_joint(&robot.model.joints[j]))
+            .collect();
+        for j in finger_joints {
+            robot.model.joints[j].effort = force;
         }
-        let top = self.layout.table.top_height;
-        // Hand pointing straight down, fingers closing along world y.
-        let world_from_tcp = Iso::from_parts(
-            Translation3::new(0.5, 0.0, top + 0.30),
-            rotation_from_zy(&-Vector3::z(), &Vector3::y()),
-        );
-        let base_from_tcp = robot.world_from_base.inverse() * world_from_tcp;
-        let arm_q = DlsIk::default().solve(
-            &robot.model,
-            &robot.arm,
-            &base_from_tcp,
-            &robot.arm_q(&robot.home),
-            0,
-        )?;
+        let (world_from_tcp, arm_q) = self.hand_down(&robot, 0.5, 0.30)?;
         let open = width + 0.01;
         let scene = Scene {
             world_from_object: world_from_tcp,
@@ -181,31 +214,15 @@ impl Bench<'_> {
         };
         let q_open = robot.full_q(&arm_q, open);
         let mut engine = self.build(&scene, &robot, &q_open)?;
-        engine.set_gravity(Vector3::zeros());
-        let zero = vec![0.0; q_open.len()];
-        // Close: target fully shut, so each finger pushes at its force limit once it touches.
-        engine.set_joint_targets(&robot.full_q(&arm_q, 0.0), &zero);
-        for _ in 0..self.steps(0.6) {
-            engine.step()?;
-        }
         let tcp_link = robot.tcp_link;
         let tip_from_tcp = robot.tip_from_tcp;
         let tcp_from_object = |e: &dyn PhysicsEngine| {
             (e.link_poses()[tcp_link] * tip_from_tcp).inverse() * e.object_pose()
         };
-        let start = tcp_from_object(engine.as_ref());
-        let ramp = self.steps(0.5);
-        for k in 1..=ramp {
-            engine.set_gravity(Vector3::new(0.0, 0.0, -G * k as f64 / ramp as f64));
-            engine.step()?;
-        }
-        let finger_links: Vec<usize> = robot
-            .model
-            .joints
-            .iter()
-            .filter(|j| j.dof.is_some_and(|d| robot.finger_dofs.contains(&d)))
-            .map(|j| j.child)
-            .collect();
+        let mut start = Iso::identity();
+        self.close_then_ramp_gravity(engine.as_mut(), &robot, &arm_q, |e| {
+            start = tcp_from_object(e);
+        })?;
         let mut trace = GripTrace::default();
         let mut force_sum = 0.0;
         let mut samples = 0usize;
@@ -213,17 +230,14 @@ impl Bench<'_> {
         for _ in 0..self.steps(hold) {
             engine.step()?;
             let contacts = engine.robot_object_contacts();
-            let mut per_finger = vec![0.0; finger_links.len()];
             for c in &contacts {
                 trace.max_penetration = trace.max_penetration.max(c.depth);
-                if let Some(i) = finger_links.iter().position(|&l| l == c.robot_link) {
-                    per_finger[i] += c.impulse / dt;
-                }
             }
-            let grip = per_finger.iter().sum::<f64>() / per_finger.len().max(1) as f64;
-            trace.peak_force = trace.peak_force.max(grip);
-            force_sum += grip;
-            samples += 1;
+            if let Some(grip) = finger_squeeze(&robot, &engine.link_poses(), &contacts, dt) {
+                trace.peak_force = trace.peak_force.max(grip);
+                force_sum += grip;
+                samples += 1;
+            }
             let moved = (tcp_from_object(engine.as_ref()).translation.vector
                 - start.translation.vector)
                 .norm();
@@ -334,7 +348,8 @@ impl Bench<'_> {
             engine.step()?;
             gain = gain.max(engine.object_energy().total() - e0);
         }
-        // Tolerance: 0.1 % of the energy released by the fall (float rounding of an f32 engine).
+        // Tolerance: 0.1 % of the energy released by the fall (float rounding of an f32 engine);
+        // 0.1 % of `released` joules is `released` millijoules.
         let released = mass * G * 0.10;
         Ok(Check {
             scene: "drop",
@@ -342,7 +357,7 @@ impl Bench<'_> {
             quantity: "max energy gain (mJ)",
             predicted: "≤ 0".into(),
             measured: format!("{:.3}", gain * 1e3),
-            tolerance: format!("≤ {:.3} mJ", released * 1e-3 * 1e3),
+            tolerance: format!("≤ {released:.3} mJ"),
             pass: gain <= 1e-3 * released,
         })
     }
@@ -352,18 +367,7 @@ impl Bench<'_> {
     pub fn joint_tracking(&self, payload: bool, bound: f64) -> Result<Check> {
         let robot = self.mounted_robot();
         let top = self.layout.table.top_height;
-        let world_from_tcp = Iso::from_parts(
-            Translation3::new(0.45, 0.0, top + 0.35),
-            rotation_from_zy(&-Vector3::z(), &Vector3::y()),
-        );
-        let base_from_tcp = robot.world_from_base.inverse() * world_from_tcp;
-        let arm_start = DlsIk::default().solve(
-            &robot.model,
-            &robot.arm,
-            &base_from_tcp,
-            &robot.arm_q(&robot.home),
-            0,
-        )?;
+        let (world_from_tcp, arm_start) = self.hand_down(&robot, 0.45, 0.35)?;
         let half = Vector3::new(0.02, 0.02, 0.02);
         let mass = if payload { 1.0 } else { 1e-3 };
         let scene = Scene {
@@ -381,16 +385,7 @@ impl Bench<'_> {
         let mut engine = self.build(&scene, &robot, &q_open)?;
         let zero = vec![0.0; q_open.len()];
         if payload {
-            engine.set_gravity(Vector3::zeros());
-            engine.set_joint_targets(&robot.full_q(&arm_start, 0.0), &zero);
-            for _ in 0..self.steps(0.6) {
-                engine.step()?;
-            }
-            let ramp = self.steps(0.5);
-            for k in 1..=ramp {
-                engine.set_gravity(Vector3::new(0.0, 0.0, -G * k as f64 / ramp as f64));
-                engine.step()?;
-            }
+            self.close_then_ramp_gravity(engine.as_mut(), &robot, &arm_start, |_| {})?;
         } else {
             engine.set_joint_targets(&robot.full_q(&arm_start, width), &zero);
             for _ in 0..self.steps(1.1) {
@@ -409,9 +404,8 @@ impl Bench<'_> {
         let mut max_err: f64 = 0.0;
         for (from, to) in [(&arm_start, &arm_goal), (&arm_goal, &arm_start)] {
             for k in 1..=n {
-                let tau = k as f64 / n as f64;
-                let s = tau * tau * tau * (10.0 - 15.0 * tau + 6.0 * tau * tau);
-                let ds = 30.0 * tau * tau * (1.0 - 2.0 * tau + tau * tau) / leg;
+                let (s, ds_dtau) = min_jerk(k as f64 / n as f64);
+                let ds = ds_dtau / leg;
                 let q: Vec<f64> = from.iter().zip(to).map(|(a, b)| a + (b - a) * s).collect();
                 let qd: Vec<f64> = from.iter().zip(to).map(|(a, b)| (b - a) * ds).collect();
                 engine.set_joint_targets(&robot.full_q(&q, width), &robot.full_q(&qd, 0.0));

@@ -521,6 +521,16 @@ impl Robot {
         })
     }
 
+    /// Whether `joint` drives a gripper finger.
+    pub fn is_finger_joint(&self, joint: &Joint) -> bool {
+        joint.dof.is_some_and(|d| self.finger_dofs.contains(&d))
+    }
+
+    /// The joints that drive the gripper's fingers, in URDF order.
+    pub fn finger_joints(&self) -> impl Iterator<Item = &Joint> {
+        self.model.joints.iter().filter(|j| self.is_finger_joint(j))
+    }
+
     /// Arm joint values out of a full joint vector.
     pub fn arm_q(&self, q: &[f64]) -> Vec<f64> {
         self.arm.dofs.iter().map(|&d| q[d]).collect()
