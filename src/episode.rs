@@ -24,7 +24,7 @@ use crate::score::{judge, segmentation_iou, ExecutionTrace, FailureReason, Score
 use crate::segment::{
     resolve_part, OracleSegmenter, PartSegmenter, Prompt, PromptForm, SegmenterKind,
 };
-use crate::sensor::{back_project, CloudSettings, SceneGeometry, SensorKind};
+use crate::sensor::{back_project, CloudSettings, SceneGeometry, SensorKind, SensorSettings};
 
 /// Everything that identifies one episode; derived from a scenario.
 #[derive(Debug, Clone, Serialize)]
@@ -89,6 +89,15 @@ impl Default for MotionSettings {
 #[serde(deny_unknown_fields, default)]
 pub struct EpisodeSettings {
     pub physics: PhysicsSettings,
+    /// Parameters of the depth models (`[settings.sensor.analytic]`, `[settings.sensor.active_stereo]`).
+    pub sensor: SensorSettings,
+    /// Where to write each episode's capture (depth PNG, PLY clouds, camera.json): `<dir>/<episode id>/`.
+    /// Set from the command line, never from a scenario file.
+    #[serde(skip)]
+    pub capture_dir: Option<std::path::PathBuf>,
+    /// End the episode right after the capture (the `render` command).
+    #[serde(skip)]
+    pub stop_after_capture: bool,
     pub cloud: CloudSettings,
     pub grasp: AntipodalSettings,
     pub score: ScoreSettings,
@@ -684,11 +693,12 @@ fn observe_and_grasp(
     // Capture: render with the true link poses; back-project with the camera pose the robot believes
     // (forward kinematics of its measured joints), as a real system would.
     let t = Instant::now();
-    let sensor = spec.sensor.build();
+    let sensor = spec.sensor.build(&robot.camera, &settings.sensor);
     let true_links = ex.engine.link_poses();
     let object_at_capture = ex.engine.object_pose();
     let geometry = SceneGeometry::new(scene, &object_at_capture, robot, &true_links);
-    let (frame, labels) = sensor.capture(&geometry, &true_links[robot.camera_link], spec.seed);
+    let (frame, labels, views) =
+        sensor.capture_with_views(&geometry, &true_links[robot.camera_link], spec.seed);
     let believed_camera = robot.world_link_poses(&ex.engine.joint_positions())[robot.camera_link];
     let (cloud, truth) = back_project(
         &frame,
@@ -706,6 +716,20 @@ fn observe_and_grasp(
         .count();
     rec.object_pose = Some(pose7(&object_at_capture));
     rec.capture_ms = ms(t);
+    if let Some(dir) = &settings.capture_dir {
+        crate::sensor::export::CaptureFiles {
+            frame: &frame,
+            rig: sensor.rig(),
+            views: &views,
+            cloud: &cloud,
+            truth: &truth,
+            world_from_camera: &believed_camera,
+        }
+        .write(&dir.join(&spec.episode_id))?;
+    }
+    if settings.stop_after_capture {
+        return Ok(());
+    }
 
     // Segment.
     let t = Instant::now();

@@ -12,6 +12,8 @@ use partgrasp::report;
 use partgrasp::robot::Robot;
 use partgrasp::scenario::Scenario;
 use partgrasp::scene::{Layout, ObjectSpec};
+use partgrasp::sensor::validate as sensor_validate;
+use partgrasp::sensor::SensorKind;
 
 #[derive(Parser)]
 #[command(
@@ -27,27 +29,32 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Run every episode of a scenario and write runs/<scenario>/<timestamp>/episodes.jsonl.
-    Run {
-        /// Scenario TOML (e.g. scenarios/smoke.toml).
-        scenario: PathBuf,
-        /// Parent folder of run directories.
-        #[arg(long, default_value = "runs")]
-        runs: PathBuf,
-        /// Exact run directory to write (overrides --runs).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Worker threads (default: all cores). Results do not depend on it.
-        #[arg(long)]
-        threads: Option<usize>,
-        /// Run only episodes whose id contains this text.
-        #[arg(long)]
-        only: Option<String>,
-        /// No progress bar or table.
-        #[arg(long)]
-        quiet: bool,
-        /// Print the per-object summary as JSON instead of a table.
+    Run(RunArgs),
+    /// Run the sensor validation scenes (planes, bar before a wall) on both D415 models at 1280×720 and
+    /// print predicted vs measured. Exits non-zero if any check fails.
+    ValidateSensor {
+        /// Noise seed.
+        #[arg(long, default_value_t = 7)]
+        seed: u64,
+        /// Print the checks as JSON.
         #[arg(long)]
         json: bool,
+    },
+    /// Write what the wrist camera sees in matching episodes (the episode stops after the capture):
+    /// `<out>/<episode id>/{depth.png, cloud.ply, view.ply, camera.json}` and, for active stereo, the IR
+    /// pair.
+    Render {
+        /// Scenario TOML.
+        scenario: PathBuf,
+        /// Episodes whose id contains this text (default: the first episode).
+        #[arg(long)]
+        episode: Option<String>,
+        /// Output folder.
+        #[arg(long, default_value = "renders")]
+        out: PathBuf,
+        /// Depth model instead of the scenario's.
+        #[arg(long, value_enum)]
+        sensor: Option<SensorArg>,
     },
     /// Run the physics validation scenes (closed-form predictions vs what the engine does) and print
     /// the predicted/measured table. Exits non-zero if any check fails.
@@ -68,6 +75,53 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+}
+
+#[derive(clap::Args)]
+struct RunArgs {
+    /// Scenario TOML (e.g. scenarios/smoke.toml).
+    scenario: PathBuf,
+    /// Parent folder of run directories.
+    #[arg(long, default_value = "runs")]
+    runs: PathBuf,
+    /// Exact run directory to write (overrides --runs).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Worker threads (default: all cores). Results do not depend on it.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Run only episodes whose id contains this text.
+    #[arg(long)]
+    only: Option<String>,
+    /// Depth model instead of the scenario's (an ablation without editing the file).
+    #[arg(long, value_enum)]
+    sensor: Option<SensorArg>,
+    /// Also write every episode's capture to <run dir>/captures/<episode id>/.
+    #[arg(long)]
+    captures: bool,
+    /// No progress bar or table.
+    #[arg(long)]
+    quiet: bool,
+    /// Print the per-object summary as JSON instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum SensorArg {
+    Ideal,
+    Analytic,
+    ActiveStereo,
+}
+
+impl From<SensorArg> for SensorKind {
+    fn from(s: SensorArg) -> Self {
+        match s {
+            SensorArg::Ideal => SensorKind::Ideal,
+            SensorArg::Analytic => SensorKind::Analytic,
+            SensorArg::ActiveStereo => SensorKind::ActiveStereo,
+        }
+    }
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -123,6 +177,67 @@ fn validate_physics(
     Ok(())
 }
 
+fn validate_sensor(seed: u64, json: bool) -> Result<()> {
+    let checks = sensor_validate::run_all(Default::default(), Default::default(), seed);
+    if json {
+        println!("{}", serde_json::to_string_pretty(&checks)?);
+    } else {
+        print!("{}", sensor_validate::table(&checks));
+    }
+    let failed = checks.iter().filter(|c| !c.pass).count();
+    if failed > 0 {
+        anyhow::bail!("{failed} sensor validation checks failed");
+    }
+    Ok(())
+}
+
+fn render(
+    scenario_path: &Path,
+    episode: Option<String>,
+    out: &Path,
+    sensor: Option<SensorArg>,
+) -> Result<()> {
+    let mut scenario = Scenario::load(scenario_path)
+        .with_context(|| format!("loading scenario {}", scenario_path.display()))?;
+    if let Some(sensor) = sensor {
+        scenario.set_sensor(sensor.into());
+    }
+    match &episode {
+        Some(filter) => scenario
+            .specs
+            .retain(|s| s.episode_id.contains(filter.as_str())),
+        None => scenario.specs.truncate(1),
+    }
+    if scenario.specs.is_empty() {
+        anyhow::bail!(
+            "no episode of {} has an id containing {:?}",
+            scenario_path.display(),
+            episode.unwrap_or_default()
+        );
+    }
+    scenario.settings.capture_dir = Some(out.to_path_buf());
+    scenario.settings.stop_after_capture = true;
+    for spec in &scenario.specs {
+        let record = scenario.run_one(spec);
+        if let Some(reason) = record.failure {
+            anyhow::bail!(
+                "{}: {} ({})",
+                spec.episode_id,
+                reason.as_str(),
+                record.failure_detail.unwrap_or_default()
+            );
+        }
+        println!(
+            "{}: {} sensor, {} cloud points -> {}",
+            spec.episode_id,
+            spec.sensor.name(),
+            record.cloud_points,
+            out.join(&spec.episode_id).display()
+        );
+    }
+    Ok(())
+}
+
 /// UTC "YYYYMMDD-HHMMSS" from the system clock (civil-from-days, H. Hinnant's algorithm).
 fn timestamp() -> String {
     let secs = SystemTime::now()
@@ -163,23 +278,29 @@ fn write_manifest(dir: &Path, scenario: &Scenario, threads: usize, episodes: usi
         .with_context(|| format!("writing {}", path.display()))
 }
 
-fn run(
-    scenario_path: &Path,
-    runs: &Path,
-    out: Option<PathBuf>,
-    threads: Option<usize>,
-    only: Option<String>,
-    quiet: bool,
-    json: bool,
-) -> Result<()> {
+fn run(args: RunArgs) -> Result<()> {
+    let RunArgs {
+        scenario: scenario_path,
+        runs,
+        out,
+        threads,
+        only,
+        sensor,
+        captures,
+        quiet,
+        json,
+    } = args;
     if let Some(n) = threads {
         rayon::ThreadPoolBuilder::new()
             .num_threads(n)
             .build_global()
             .context("configuring worker threads")?;
     }
-    let mut scenario = Scenario::load(scenario_path)
+    let mut scenario = Scenario::load(&scenario_path)
         .with_context(|| format!("loading scenario {}", scenario_path.display()))?;
+    if let Some(sensor) = sensor {
+        scenario.set_sensor(sensor.into());
+    }
     if let Some(filter) = &only {
         scenario
             .specs
@@ -199,6 +320,9 @@ fn run(
         rayon::current_num_threads(),
         scenario.specs.len(),
     )?;
+    if captures {
+        scenario.settings.capture_dir = Some(dir.join("captures"));
+    }
     let episodes = dir.join("episodes.jsonl");
     let bar = if quiet {
         ProgressBar::hidden()
@@ -239,15 +363,14 @@ fn run(
 fn main() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
-        Command::Run {
+        Command::Run(args) => run(args),
+        Command::ValidateSensor { seed, json } => validate_sensor(seed, json),
+        Command::Render {
             scenario,
-            runs,
+            episode,
             out,
-            threads,
-            only,
-            quiet,
-            json,
-        } => run(&scenario, &runs, out, threads, only, quiet, json),
+            sensor,
+        } => render(&scenario, episode, &out, sensor),
         Command::ValidatePhysics {
             engine,
             robot,

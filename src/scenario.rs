@@ -229,6 +229,13 @@ impl Scenario {
         })
     }
 
+    /// Runs every episode with depth model `sensor` instead of the file's (ablations).
+    pub fn set_sensor(&mut self, sensor: SensorKind) {
+        for spec in &mut self.specs {
+            spec.sensor = sensor;
+        }
+    }
+
     pub fn run_one(&self, spec: &EpisodeSpec) -> EpisodeRecord {
         run_episode(
             spec,

@@ -93,3 +93,54 @@ fn an_existing_run_directory_is_left_untouched() {
         "{}\n"
     );
 }
+
+#[test]
+fn render_writes_depth_png_and_point_clouds_of_one_episode() {
+    let dir = tempfile::tempdir().unwrap();
+    let output = partgrasp()
+        .args([
+            "render",
+            "scenarios/smoke.toml",
+            "--episode",
+            "mug-handle-franka_panda-part_of_object-p0",
+            "--out",
+        ])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let episode = dir.path().join("mug-handle-franka_panda-part_of_object-p0");
+    let png = std::fs::read(episode.join("depth.png")).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+    // IHDR: 848 × 480, bit depth 16, greyscale.
+    assert_eq!(u32::from_be_bytes(png[16..20].try_into().unwrap()), 848);
+    assert_eq!(u32::from_be_bytes(png[20..24].try_into().unwrap()), 480);
+    assert_eq!((png[24], png[25]), (16, 0));
+    let ply = std::fs::read(episode.join("cloud.ply")).unwrap();
+    let header = String::from_utf8_lossy(&ply[..200.min(ply.len())]).to_string();
+    let count: usize = header
+        .lines()
+        .find_map(|l| l.strip_prefix("element vertex "))
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(count > 500, "{count} points");
+    let camera: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(episode.join("camera.json")).unwrap())
+            .unwrap();
+    assert_eq!(camera["depth_unit_m"], 0.001);
+    assert!(episode.join("view.ply").exists());
+}
+
+#[test]
+fn validate_sensor_prints_the_table_and_exits_zero() {
+    let output = partgrasp().args(["validate-sensor"]).output().unwrap();
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(output.status.success(), "{stdout}");
+    assert!(stdout.contains("16/16 checks pass"), "{stdout}");
+    assert!(stdout.contains("occlusion band"), "{stdout}");
+}

@@ -294,3 +294,27 @@ fn oracle_rejects_unknown_parts_and_other_objects() {
         "synonyms resolve case-insensitively"
     );
 }
+
+#[test]
+fn camera_mode_that_is_not_a_d415_mode_names_the_field() {
+    let err = robot_error("robot.toml", "mode = [848, 480]", "mode = [800, 600]");
+    assert!(
+        matches!(&err, Error::InvalidField { field, expected, .. }
+            if field == "camera.mode" && expected.contains("[848, 480]")),
+        "{err:?}"
+    );
+    assert!(err.to_string().contains("robot.toml"));
+}
+
+#[test]
+fn camera_projector_outside_the_baseline_is_rejected() {
+    let err = robot_error(
+        "robot.toml",
+        "projector_offset = 0.0275",
+        "projector_offset = 0.2",
+    );
+    assert!(
+        matches!(&err, Error::InvalidField { field, .. } if field == "camera.projector_offset"),
+        "{err:?}"
+    );
+}

@@ -1,20 +1,25 @@
-//! The smoke scenario end to end: ≥ 80 % of its 15 episodes succeed with the oracle segmenter, and every
-//! failure carries a reason.
+//! The smoke scenario end to end with the oracle segmenter: every failure carries a reason, every
+//! success is a lift on the part, every finished episode is on disk — on ideal depth (the walking
+//! skeleton's bar: ≥ 80 %) and on the scenario's own D415 analytic depth (a regression floor at what it
+//! measured when the sensor model landed).
 
 mod common;
 
+use partgrasp::episode::EpisodeRecord;
 use partgrasp::scenario::Scenario;
+use partgrasp::sensor::SensorKind;
 
-#[test]
-fn smoke_scenario_succeeds_on_at_least_80_percent() {
-    let scenario = Scenario::load(&common::root().join("scenarios/smoke.toml")).unwrap();
+fn run_smoke(sensor: Option<SensorKind>) -> Vec<EpisodeRecord> {
+    let mut scenario = Scenario::load(&common::root().join("scenarios/smoke.toml")).unwrap();
     assert_eq!(scenario.specs.len(), 15);
+    if let Some(sensor) = sensor {
+        scenario.set_sensor(sensor);
+    }
     let dir = tempfile::tempdir().unwrap();
     let records = scenario
         .run(&dir.path().join("episodes.jsonl"), |_| {})
         .unwrap();
     print!("{}", partgrasp::report::table(&records));
-    let successes = records.iter().filter(|r| r.success).count();
     for r in &records {
         assert_eq!(
             r.success,
@@ -35,5 +40,26 @@ fn smoke_scenario_succeeds_on_at_least_80_percent() {
     // Every finished episode is on disk, one line each.
     let lines = std::fs::read_to_string(dir.path().join("episodes.jsonl")).unwrap();
     assert_eq!(lines.lines().count(), 15);
+    records
+}
+
+#[test]
+fn smoke_scenario_succeeds_on_at_least_80_percent_with_ideal_depth() {
+    let records = run_smoke(Some(SensorKind::Ideal));
+    assert!(records.iter().all(|r| r.sensor == "ideal"));
+    let successes = records.iter().filter(|r| r.success).count();
     assert!(successes >= 12, "only {successes}/15 succeeded");
+}
+
+/// With D415 depth the pot-lid knob's sides fall past the grazing cutoff and the pair-based antipodal
+/// sampler finds no pair on 3 of 5 placements (measured: 9/15 overall). A change that loses more fails.
+#[test]
+fn smoke_scenario_on_d415_analytic_depth_does_not_regress() {
+    let records = run_smoke(None);
+    assert!(records.iter().all(|r| r.sensor == "analytic"));
+    let successes = records.iter().filter(|r| r.success).count();
+    assert!(
+        successes >= 9,
+        "only {successes}/15 succeeded (9 when the D415 model landed)"
+    );
 }

@@ -67,6 +67,7 @@ pub fn box_object(name: &str, half_extents: Vector3<f64>, mass: f64, friction: f
             )],
             mass,
             friction,
+            albedo: 0.5,
         }],
         restitution: 0.0,
         rest_rotation: UnitQuaternion::identity(),

@@ -340,7 +340,7 @@ struct RobotFile {
     base: PoseSpec,
     arm_joints: Vec<String>,
     tcp: FrameSpec,
-    camera: CameraMountSpec,
+    camera: crate::sensor::CameraSpec,
     home: Vec<f64>,
     gripper: GripperSpec,
     control: ControlSpec,
@@ -353,13 +353,6 @@ struct FrameSpec {
     link: String,
     #[serde(flatten)]
     pose: PoseSpec,
-}
-
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct CameraMountSpec {
-    /// The link whose frame is the depth camera's optical frame (z forward, x right, y down).
-    frame: String,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -412,6 +405,8 @@ pub struct Robot {
     /// Full joint vector at the start of an episode.
     pub home: Vec<f64>,
     pub camera_link: usize,
+    /// The wrist camera's rig (mode, intrinsics, baseline, projector, disparity range, units).
+    pub camera: crate::sensor::CameraSpec,
     pub tcp_link: usize,
     pub tip_from_tcp: Iso,
     pub gripper: GripperSpec,
@@ -437,6 +432,9 @@ impl Robot {
         };
         let tcp_link = link("tcp.link", &file.tcp.link)?;
         let camera_link = link("camera.frame", &file.camera.frame)?;
+        file.camera
+            .validate()
+            .map_err(|(field, expected)| Error::invalid(&path, field, expected))?;
         let arm = SerialChain::new(&model, tcp_link, file.tcp.pose.to_iso());
         let chain_names: Vec<&str> = arm
             .path
@@ -509,6 +507,7 @@ impl Robot {
             arm,
             home,
             camera_link,
+            camera: file.camera.clone(),
             tcp_link,
             tip_from_tcp: file.tcp.pose.to_iso(),
             gripper: file.gripper,

@@ -61,6 +61,8 @@ struct PartFile {
     /// kg/m³.
     density: Option<f64>,
     friction: Option<f64>,
+    /// Near-infrared reflectance (0–1) the depth camera sees; defaults to the object's.
+    albedo: Option<f64>,
     shapes: Vec<ShapeSpec>,
 }
 
@@ -75,6 +77,9 @@ struct ObjectFile {
     friction: f64,
     #[serde(default)]
     restitution: f64,
+    /// Near-infrared (850 nm) reflectance of the object's surfaces, 0–1 (a part may override it).
+    #[serde(default = "default_object_albedo")]
+    albedo: f64,
     /// The object's resting orientation on the table (roll, pitch, yaw about the object frame).
     #[serde(default)]
     rest_rpy: [f64; 3],
@@ -89,6 +94,8 @@ pub struct Part {
     pub shapes: Vec<(Iso, SharedShape)>,
     pub mass: f64,
     pub friction: f64,
+    /// Near-infrared reflectance, 0–1: what the D415's IR imagers see.
+    pub albedo: f64,
 }
 
 #[derive(Debug, Clone)]
@@ -221,6 +228,14 @@ impl ObjectSpec {
                 .iter()
                 .map(|(_, s)| s.mass_properties(1.0).mass() as f64)
                 .sum();
+            let albedo = p.albedo.unwrap_or(file.albedo);
+            if !(0.0..=1.0).contains(&albedo) {
+                return Err(Error::invalid(
+                    path,
+                    field("albedo"),
+                    "a reflectance between 0 and 1",
+                ));
+            }
             let mass = match (p.mass, p.density) {
                 (Some(m), None) if m > 0.0 => m,
                 (None, Some(d)) if d > 0.0 => d * volume,
@@ -238,6 +253,7 @@ impl ObjectSpec {
                 shapes,
                 mass,
                 friction: p.friction.unwrap_or(file.friction),
+                albedo,
             });
         }
         Ok(ObjectSpec {
@@ -290,6 +306,19 @@ pub struct TableSpec {
     /// Centre of the top, x/y in the world.
     pub center_xy: [f64; 2],
     pub friction: f64,
+    /// Near-infrared reflectance of the top, 0–1.
+    #[serde(default = "default_table_albedo")]
+    pub albedo: f64,
+}
+
+/// Light laminate (assumed; the D415 reads such tops well).
+fn default_table_albedo() -> f64 {
+    0.5
+}
+
+/// Household ceramics and plastics at 850 nm: mid-grey (assumed).
+fn default_object_albedo() -> f64 {
+    0.5
 }
 
 #[derive(Debug, Clone, Deserialize)]

@@ -1,16 +1,28 @@
-//! Depth sensing: cameras behind [`DepthSensor`], the scene geometry they see, and the back-projection of a
-//! depth frame into a world-frame [`PointCloud`]. Ground truth (which part each pixel/point hit) is kept in
+//! Depth sensing: the wrist camera behind [`DepthSensor`] — ideal ray-cast depth, the D415 analytic
+//! error model, or D415 active stereo (IR rendering + census/SGM) — and the back-projection of a depth
+//! frame into a world-frame [`PointCloud`]. Ground truth (which part each pixel/point hit) is kept in
 //! separate values ([`LabelImage`], [`GroundTruth`]) that only the oracle segmenter and scoring read.
+//!
+//! Layout: [`camera`] (the D415 rig from `robot.toml`), [`raycast`] (the scene's BVH and the per-pixel
+//! renderer), [`analytic`], [`stereo`], [`cloud`] (back-projection), [`export`] (PNG/PLY).
 
-use nalgebra::{Point3, Vector3};
-use parry3d::query::{Ray, RayCast};
-use parry3d::shape::SharedShape;
-use rayon::prelude::*;
+pub mod analytic;
+pub mod camera;
+pub mod cloud;
+pub mod export;
+pub mod raycast;
+pub mod stereo;
+pub mod validate;
+
 use serde::{Deserialize, Serialize};
 
-use crate::math::{to_gvec, to_pose, Iso};
-use crate::robot::Robot;
-use crate::scene::Scene;
+pub use analytic::{AnalyticD415, AnalyticSettings, EdgeMode, ShadowMode};
+pub use camera::{d415, Calibration, CameraSpec, StereoRig};
+pub use cloud::{back_project, CloudSettings, GroundTruth, PointCloud};
+pub use raycast::{RayImage, SceneGeometry, Surface};
+pub use stereo::{ActiveStereoD415, StereoSettings};
+
+use crate::math::Iso;
 
 /// What a pixel's ray hit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -47,137 +59,77 @@ impl Intrinsics {
     }
 }
 
-/// RealSense D415 depth numbers (Intel D400 datasheet; facts.md).
-pub mod d415 {
-    /// Depth field of view: 65° × 40° (± 2°).
-    pub const HFOV_DEG: f64 = 65.0;
-    pub const VFOV_DEG: f64 = 40.0;
-    /// Stereo baseline (m).
-    pub const BASELINE: f64 = 0.055;
-    /// Disparities searched by default.
-    pub const MAX_DISPARITY: f64 = 126.0;
-    /// Practical far limit (m).
-    pub const MAX_RANGE: f64 = 10.0;
-}
-
-/// A depth image in metres along the optical axis; 0 marks an invalid pixel.
+/// A depth image in metres along the optical axis (quantized to the camera's depth unit); 0 marks an
+/// invalid pixel.
 #[derive(Debug, Clone)]
 pub struct DepthFrame {
     pub intrinsics: Intrinsics,
     pub depth: Vec<f32>,
 }
 
-/// Per-pixel ground truth of a [`DepthFrame`].
+impl DepthFrame {
+    /// Fraction of pixels with a depth.
+    pub fn fill_rate(&self) -> f64 {
+        self.depth.iter().filter(|z| **z > 0.0).count() as f64 / self.depth.len().max(1) as f64
+    }
+}
+
+/// Per-pixel ground truth of a [`DepthFrame`]: the surface the measured point lies on (Nothing for an
+/// invalid pixel or a point on no surface, such as a flying pixel).
 #[derive(Debug, Clone)]
 pub struct LabelImage {
     pub labels: Vec<HitLabel>,
 }
 
-/// Everything a camera can see, posed in the world.
-pub struct SceneGeometry {
-    items: Vec<(
-        parry3d::math::Pose,
-        SharedShape,
-        HitLabel,
-        parry3d::bounding_volume::Aabb,
-    )>,
-}
-
-impl SceneGeometry {
-    /// The table, the object at `world_from_object`, and the robot at `world_from_links`.
-    pub fn new(
-        scene: &Scene,
-        world_from_object: &Iso,
-        robot: &Robot,
-        world_from_links: &[Iso],
-    ) -> Self {
-        let mut items = Vec::new();
-        let mut push = |pose: Iso, shape: SharedShape, label: HitLabel| {
-            let p = to_pose(&pose);
-            let aabb = shape.compute_aabb(&p);
-            items.push((p, shape, label, aabb));
-        };
-        let (table_pose, table_shape) = scene.layout.table_shape();
-        push(table_pose, table_shape, HitLabel::Table);
-        for (pi, part) in scene.object.parts.iter().enumerate() {
-            for (local, shape) in &part.shapes {
-                push(
-                    world_from_object * local,
-                    shape.clone(),
-                    HitLabel::ObjectPart(pi as u16),
-                );
-            }
-        }
-        for (li, link) in robot.model.links.iter().enumerate() {
-            for c in &link.collisions {
-                let (shape, pose) = c.posed(&world_from_links[li]);
-                push(pose, shape, HitLabel::RobotLink(li as u16));
-            }
-        }
-        SceneGeometry { items }
-    }
-
-    /// Nearest hit along a world ray (`dir` need not be unit; the result is in units of `dir`).
-    pub fn cast(
-        &self,
-        origin: parry3d::math::Vector,
-        dir: parry3d::math::Vector,
-        max_t: f32,
-    ) -> Option<(f32, HitLabel)> {
-        let ray = Ray::new(origin, dir);
-        let mut best: Option<(f32, HitLabel)> = None;
-        for (pose, shape, label, aabb) in &self.items {
-            let limit = best.map_or(max_t, |b| b.0);
-            if aabb.cast_local_ray(&ray, limit, true).is_none() {
-                continue;
-            }
-            if let Some(t) = shape.cast_ray(pose, &ray, limit, true) {
-                // t = 0: the ray starts inside this shape (a camera inside its own housing); it cannot
-                // see that shape.
-                if t > 0.0 && best.is_none_or(|b| t < b.0) {
-                    best = Some((t, *label));
-                }
-            }
-        }
-        best
-    }
+/// An 8-bit image a sensor made on the way to depth (the IR views of active stereo), for export.
+#[derive(Debug, Clone)]
+pub struct GreyImage {
+    pub name: &'static str,
+    pub width: usize,
+    pub height: usize,
+    pub pixels: Vec<u8>,
 }
 
 /// A depth camera. `seed` drives any noise, so the same seed gives the same image.
 pub trait DepthSensor: Send + Sync {
     fn name(&self) -> &'static str;
     fn intrinsics(&self) -> &Intrinsics;
+    /// The rig the depth is computed for (its depth unit, range, baseline).
+    fn rig(&self) -> &StereoRig;
     fn capture(
         &self,
         scene: &SceneGeometry,
         world_from_camera: &Iso,
         seed: u64,
     ) -> (DepthFrame, LabelImage);
+    /// As [`capture`](Self::capture), with the intermediate images worth saving (none by default).
+    fn capture_with_views(
+        &self,
+        scene: &SceneGeometry,
+        world_from_camera: &Iso,
+        seed: u64,
+    ) -> (DepthFrame, LabelImage, Vec<GreyImage>) {
+        let (frame, labels) = self.capture(scene, world_from_camera, seed);
+        (frame, labels, Vec::new())
+    }
 }
 
 /// Ideal ray-cast depth with the D415's geometry: its intrinsics and its working range (min-Z follows from
 /// f·B / max disparity, so objects closer than ~0.29 m at 848×480 read as holes, as on the real sensor).
+/// For ablations: no noise, no occlusion, no edges.
 #[derive(Debug, Clone)]
 pub struct IdealDepthCamera {
-    pub intrinsics: Intrinsics,
-    pub min_range: f64,
-    pub max_range: f64,
+    pub rig: StereoRig,
 }
 
 impl IdealDepthCamera {
-    /// D415 depth mode `width × height` with datasheet field of view.
+    pub fn new(rig: StereoRig) -> Self {
+        IdealDepthCamera { rig }
+    }
+
+    /// D415 depth mode `width × height` with datasheet numbers.
     pub fn d415(width: usize, height: usize) -> Self {
-        let intrinsics = Intrinsics::from_fov(
-            width,
-            height,
-            d415::HFOV_DEG.to_radians(),
-            d415::VFOV_DEG.to_radians(),
-        );
-        IdealDepthCamera {
-            min_range: intrinsics.fx * d415::BASELINE / d415::MAX_DISPARITY,
-            max_range: d415::MAX_RANGE,
-            intrinsics,
-        }
+        Self::new(CameraSpec::d415("", width, height).rig())
     }
 }
 
@@ -187,7 +139,11 @@ impl DepthSensor for IdealDepthCamera {
     }
 
     fn intrinsics(&self) -> &Intrinsics {
-        &self.intrinsics
+        &self.rig.intrinsics
+    }
+
+    fn rig(&self) -> &StereoRig {
+        &self.rig
     }
 
     fn capture(
@@ -196,35 +152,23 @@ impl DepthSensor for IdealDepthCamera {
         world_from_camera: &Iso,
         _seed: u64,
     ) -> (DepthFrame, LabelImage) {
-        let k = self.intrinsics;
-        let origin = to_gvec(&world_from_camera.translation.vector);
-        let rot = world_from_camera.rotation;
-        let mut depth = vec![0.0f32; k.width * k.height];
-        let mut labels = vec![HitLabel::Nothing; k.width * k.height];
-        depth
-            .par_chunks_mut(k.width)
-            .zip(labels.par_chunks_mut(k.width))
-            .enumerate()
-            .for_each(|(v, (drow, lrow))| {
-                let y = (v as f64 + 0.5 - k.cy) / k.fy;
-                for u in 0..k.width {
-                    let x = (u as f64 + 0.5 - k.cx) / k.fx;
-                    // Direction with unit z in the camera frame: the ray parameter is the depth itself.
-                    let dir = to_gvec(&(rot * Vector3::new(x, y, 1.0)));
-                    if let Some((t, label)) = scene.cast(origin, dir, self.max_range as f32) {
-                        if (t as f64) >= self.min_range {
-                            drow[u] = t;
-                            lrow[u] = label;
-                        }
-                    }
-                }
-            });
+        let k = self.rig.intrinsics;
+        let mut truth = RayImage::render(scene, world_from_camera, &k, self.rig.max_z());
+        let min_z = self.rig.min_z() as f32;
+        for (z, label) in truth.depth.iter_mut().zip(truth.label.iter_mut()) {
+            if *z < min_z {
+                *z = 0.0;
+                *label = HitLabel::Nothing;
+            }
+        }
         (
             DepthFrame {
                 intrinsics: k,
-                depth,
+                depth: truth.depth,
             },
-            LabelImage { labels },
+            LabelImage {
+                labels: truth.label,
+            },
         )
     }
 }
@@ -233,122 +177,40 @@ impl DepthSensor for IdealDepthCamera {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum SensorKind {
-    #[default]
+    /// Perfect ray-cast depth inside the D415's range (ablations).
     Ideal,
+    /// The D415 error model over ray-cast depth (the default).
+    #[default]
+    Analytic,
+    /// IR rendering + census/SGM, as the camera computes depth.
+    ActiveStereo,
+}
+
+/// `[settings.sensor]` in a scenario: each model's parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct SensorSettings {
+    pub analytic: AnalyticSettings,
+    pub active_stereo: StereoSettings,
 }
 
 impl SensorKind {
     pub fn name(&self) -> &'static str {
         match self {
             SensorKind::Ideal => "ideal",
+            SensorKind::Analytic => "analytic",
+            SensorKind::ActiveStereo => "active_stereo",
         }
     }
-    pub fn build(&self) -> Box<dyn DepthSensor> {
+
+    pub fn build(&self, camera: &CameraSpec, settings: &SensorSettings) -> Box<dyn DepthSensor> {
+        let rig = camera.rig();
         match self {
-            // 848×480 is the D415 mode that keeps min-Z near 0.29 m, usable from a wrist.
-            SensorKind::Ideal => Box::new(IdealDepthCamera::d415(848, 480)),
+            SensorKind::Ideal => Box::new(IdealDepthCamera::new(rig)),
+            SensorKind::Analytic => Box::new(AnalyticD415::new(rig, settings.analytic)),
+            SensorKind::ActiveStereo => {
+                Box::new(ActiveStereoD415::new(rig, settings.active_stereo))
+            }
         }
     }
-}
-
-/// Points in the world frame, as the robot would see them.
-#[derive(Debug, Clone, Default)]
-pub struct PointCloud {
-    pub points: Vec<Point3<f64>>,
-}
-
-impl PointCloud {
-    pub fn len(&self) -> usize {
-        self.points.len()
-    }
-    pub fn is_empty(&self) -> bool {
-        self.points.is_empty()
-    }
-}
-
-/// The true part (if any) under each point of a [`PointCloud`], with the object's part names.
-#[derive(Debug, Clone)]
-pub struct GroundTruth {
-    pub part_of_point: Vec<Option<u16>>,
-}
-
-/// How a depth frame becomes the cloud handed to the segmenter: workspace crop and voxel downsampling.
-#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields, default)]
-pub struct CloudSettings {
-    /// Points lower than this above the (calibrated) table top are dropped as table (m).
-    pub min_height_above_table: f64,
-    /// Horizontal radius of the workspace crop around the workspace centre (m).
-    pub crop_radius: f64,
-    /// Voxel size of the downsampling grid (m); 0 disables it.
-    pub voxel: f64,
-}
-
-impl Default for CloudSettings {
-    fn default() -> Self {
-        CloudSettings {
-            min_height_above_table: 0.004,
-            crop_radius: 0.35,
-            voxel: 0.003,
-        }
-    }
-}
-
-/// Back-projects `frame`, moves it to the world, crops it to the workspace above the table and voxel-
-/// downsamples it (keeping the first point of each voxel in pixel order, which is deterministic).
-pub fn back_project(
-    frame: &DepthFrame,
-    labels: &LabelImage,
-    world_from_camera: &Iso,
-    table_height: f64,
-    workspace_center: [f64; 2],
-    settings: &CloudSettings,
-) -> (PointCloud, GroundTruth) {
-    let k = frame.intrinsics;
-    let mut points = Vec::new();
-    let mut truth = Vec::new();
-    let mut seen = std::collections::HashSet::new();
-    for v in 0..k.height {
-        for u in 0..k.width {
-            let i = v * k.width + u;
-            let z = frame.depth[i] as f64;
-            if z <= 0.0 {
-                continue;
-            }
-            let camera_p = Point3::new(
-                (u as f64 + 0.5 - k.cx) / k.fx * z,
-                (v as f64 + 0.5 - k.cy) / k.fy * z,
-                z,
-            );
-            let p = world_from_camera * camera_p;
-            if p.z < table_height + settings.min_height_above_table {
-                continue;
-            }
-            let (dx, dy) = (p.x - workspace_center[0], p.y - workspace_center[1]);
-            if dx * dx + dy * dy > settings.crop_radius * settings.crop_radius {
-                continue;
-            }
-            if settings.voxel > 0.0 {
-                let key = (
-                    (p.x / settings.voxel).floor() as i64,
-                    (p.y / settings.voxel).floor() as i64,
-                    (p.z / settings.voxel).floor() as i64,
-                );
-                if !seen.insert(key) {
-                    continue;
-                }
-            }
-            points.push(p);
-            truth.push(match labels.labels[i] {
-                HitLabel::ObjectPart(p) => Some(p),
-                _ => None,
-            });
-        }
-    }
-    (
-        PointCloud { points },
-        GroundTruth {
-            part_of_point: truth,
-        },
-    )
 }
