@@ -85,10 +85,37 @@ impl Default for AnalyticSettings {
 }
 
 /// The analytic D415.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct AnalyticD415 {
     pub rig: StereoRig,
     pub settings: AnalyticSettings,
+    /// Per-frame working images, kept between frames (fresh ones cost page faults every frame).
+    scratch: std::sync::Mutex<Option<Scratch>>,
+}
+
+#[derive(Debug)]
+struct Scratch {
+    truth: RayImage,
+    states: Vec<PixelState>,
+    disparity: Vec<f32>,
+    draws: Vec<[f32; 3]>,
+    noisy: Vec<f32>,
+    rows: Vec<f32>,
+    window_max: Vec<f32>,
+}
+
+impl Default for Scratch {
+    fn default() -> Self {
+        Scratch {
+            truth: RayImage::empty(),
+            states: Vec::new(),
+            disparity: Vec::new(),
+            draws: Vec::new(),
+            noisy: Vec::new(),
+            rows: Vec::new(),
+            window_max: Vec::new(),
+        }
+    }
 }
 
 /// Salts that keep the model's random streams apart.
@@ -104,7 +131,11 @@ struct PixelState {
 
 impl AnalyticD415 {
     pub fn new(rig: StereoRig, settings: AnalyticSettings) -> Self {
-        AnalyticD415 { rig, settings }
+        AnalyticD415 {
+            rig,
+            settings,
+            scratch: std::sync::Mutex::new(None),
+        }
     }
 
     /// Which pixels of `truth` the camera can measure, and which the projector leaves dark.
@@ -113,7 +144,8 @@ impl AnalyticD415 {
         scene: &SceneGeometry,
         truth: &RayImage,
         world_from_camera: &Iso,
-    ) -> Vec<PixelState> {
+        states: &mut Vec<PixelState>,
+    ) {
         let k = truth.intrinsics;
         let rig = &self.rig;
         let (min_z, max_z) = (rig.min_z(), rig.max_z());
@@ -125,13 +157,14 @@ impl AnalyticD415 {
         );
         let fb_right = rig.fb() as f32;
         let fb_projector = (k.fx * rig.projector_offset) as f32;
-        let mut states = vec![PixelState::default(); k.width * k.height];
+        states.resize(k.width * k.height, PixelState::default());
         states.par_chunks_mut(k.width).enumerate().for_each_init(
             || (vec![false; k.width], vec![false; k.width]),
             |(occl, shade), (v, row)| {
                 let depth = &truth.depth[v * k.width..(v + 1) * k.width];
                 occlusion_candidates(depth, fb_right, occl);
                 occlusion_candidates(depth, fb_projector, shade);
+                row.fill(PixelState::default());
                 for u in 0..k.width {
                     let i = v * k.width + u;
                     let z = depth[u] as f64;
@@ -163,7 +196,6 @@ impl AnalyticD415 {
                 }
             },
         );
-        states
     }
 }
 
@@ -198,9 +230,11 @@ fn window_max_disparity(
     noisy: &[f32],
     k: &Intrinsics,
     radius: usize,
-) -> Vec<f32> {
+    rows: &mut Vec<f32>,
+    out: &mut Vec<f32>,
+) {
     let (w, h) = (k.width, k.height);
-    let mut rows = vec![0.0f32; w * h];
+    rows.resize(w * h, 0.0);
     rows.par_chunks_mut(w).enumerate().for_each(|(v, out)| {
         for (u, o) in out.iter_mut().enumerate() {
             let (a, b) = (u.saturating_sub(radius), (u + radius).min(w - 1));
@@ -211,8 +245,9 @@ fn window_max_disparity(
                 .fold(0.0, f32::max);
         }
     });
-    let mut out = vec![0.0f32; w * h];
+    out.resize(w * h, 0.0);
     out.par_chunks_mut(w).enumerate().for_each(|(v, o)| {
+        o.fill(0.0);
         let (a, b) = (v.saturating_sub(radius), (v + radius).min(h - 1));
         for y in a..=b {
             for (x, m) in o.iter_mut().zip(&rows[y * w..(y + 1) * w]) {
@@ -220,7 +255,6 @@ fn window_max_disparity(
             }
         }
     });
-    out
 }
 
 /// The white noise of `draws` bilinearly resampled at (x, y), scaled back to unit variance.
@@ -265,19 +299,35 @@ impl DepthSensor for AnalyticD415 {
         let s = &self.settings;
         let rig = &self.rig;
         let fb = rig.fb();
-        let truth = RayImage::render(scene, world_from_camera, &k, rig.max_z() * 1.01);
-        let states = self.visibility(scene, &truth, world_from_camera);
+        // Buffers of the last frame when nobody else holds them; every element is rewritten below.
+        let mut b = self
+            .scratch
+            .try_lock()
+            .ok()
+            .and_then(|mut slot| slot.take())
+            .unwrap_or_default();
+        let Scratch {
+            truth,
+            states,
+            disparity,
+            draws,
+            noisy,
+            rows,
+            window_max,
+        } = &mut b;
+        truth.render_into(scene, world_from_camera, &k, rig.max_z() * 1.01);
+        self.visibility(scene, truth, world_from_camera, states);
         let n = k.width * k.height;
 
         // Ideal disparity of every hit (the resampling reads across the whole image, holes included).
-        let disparity: Vec<f32> = truth
-            .depth
-            .par_iter()
-            .map(|&z| if z > 0.0 { (fb / z as f64) as f32 } else { 0.0 })
-            .collect();
+        disparity.resize(n, 0.0);
+        disparity
+            .par_iter_mut()
+            .zip(&truth.depth)
+            .for_each(|(d, &z)| *d = if z > 0.0 { (fb / z as f64) as f32 } else { 0.0 });
         // Per-pixel draws: the Handa shift (du, dv) and a white noise field. Every pixel draws, valid or
         // not, so one pixel's validity never shifts the stream of its neighbours.
-        let mut draws = vec![[0.0f32; 3]; n];
+        draws.resize(n, [0.0; 3]);
         draws
             .par_chunks_mut(k.width)
             .enumerate()
@@ -295,7 +345,7 @@ impl DepthSensor for AnalyticD415 {
         // Noisy, quantized depth of every measurable pixel: disparity and noise both resampled
         // bilinearly at the shifted coordinates (the noise renormalized to unit variance), so the noise
         // of neighbouring pixels is correlated, as in Handa et al.
-        let mut noisy = vec![0.0f32; n];
+        noisy.resize(n, 0.0);
         let max_spread = s.edge_jump_px as f32;
         let inv_step = if s.subpixel_step > 0.0 {
             1.0 / s.subpixel_step
@@ -308,6 +358,7 @@ impl DepthSensor for AnalyticD415 {
             .enumerate()
             .for_each(|(v, row)| {
                 for (u, out) in row.iter_mut().enumerate() {
+                    *out = 0.0;
                     let i = v * k.width + u;
                     let state = states[i];
                     if !state.valid {
@@ -345,7 +396,7 @@ impl DepthSensor for AnalyticD415 {
         let w = s.edge_width as isize;
         // The largest measurable disparity within `edge_width` of each pixel (a separable max filter):
         // only pixels with a nearer neighbour need the neighbourhood search below.
-        let window_max = window_max_disparity(&disparity, &noisy, &k, s.edge_width);
+        window_max_disparity(disparity, noisy, &k, s.edge_width, rows, window_max);
         depth
             .par_chunks_mut(k.width)
             .zip(labels.par_chunks_mut(k.width))
@@ -405,6 +456,9 @@ impl DepthSensor for AnalyticD415 {
                     }
                 }
             });
+        if let Ok(mut slot) = self.scratch.try_lock() {
+            *slot = Some(b);
+        }
         (
             DepthFrame {
                 intrinsics: k,

@@ -394,6 +394,17 @@ impl SceneGeometry {
 }
 
 impl RayImage {
+    /// An image of no pixels, to render into.
+    pub fn empty() -> Self {
+        RayImage {
+            intrinsics: Intrinsics::from_fov(0, 0, 1.0, 1.0),
+            depth: Vec::new(),
+            normal: Vec::new(),
+            label: Vec::new(),
+            albedo: Vec::new(),
+        }
+    }
+
     /// Ray-casts every pixel centre of `k` from `world_from_camera`, out to depth `max_z`.
     ///
     /// Primary rays skip the BVH: each item's screen rectangle (see `screen_rects`) is tested first, so
@@ -405,14 +416,27 @@ impl RayImage {
         k: &Intrinsics,
         max_z: f64,
     ) -> Self {
+        let mut image = RayImage::empty();
+        image.render_into(scene, world_from_camera, k, max_z);
+        image
+    }
+
+    /// As [`render`](Self::render), into this image's buffers (reused when the size matches: fresh
+    /// multi-megabyte buffers cost page faults on every frame).
+    pub fn render_into(
+        &mut self,
+        scene: &SceneGeometry,
+        world_from_camera: &Iso,
+        k: &Intrinsics,
+        max_z: f64,
+    ) {
         let n = k.width * k.height;
-        let mut image = RayImage {
-            intrinsics: *k,
-            depth: vec![0.0; n],
-            normal: vec![[0.0; 3]; n],
-            label: vec![HitLabel::Nothing; n],
-            albedo: vec![0.0; n],
-        };
+        self.intrinsics = *k;
+        self.depth.resize(n, 0.0);
+        self.normal.resize(n, [0.0; 3]);
+        self.label.resize(n, HitLabel::Nothing);
+        self.albedo.resize(n, 0.0);
+        let image = self;
         let rects = scene.screen_rects(world_from_camera, k);
         let origin = to_gvec(&world_from_camera.translation.vector);
         let camera_from_world = crate::math::to_pose(&world_from_camera.inverse()).rotation;
@@ -465,11 +489,15 @@ impl RayImage {
                             normal[u] = [nc.x, nc.y, nc.z];
                             label[u] = surface.label;
                             albedo[u] = surface.albedo_at(origin + dir * t);
+                        } else {
+                            depth[u] = 0.0;
+                            normal[u] = [0.0; 3];
+                            label[u] = HitLabel::Nothing;
+                            albedo[u] = 0.0;
                         }
                     }
                 },
             );
-        image
     }
 
     /// Camera-frame point of pixel `i` (meaningful where `depth[i] > 0`).

@@ -192,6 +192,26 @@ pub struct ActiveStereoD415 {
     /// The cost and aggregation volumes (150 MB at 848×480), kept between frames: allocating them
     /// fresh each frame costs more in page faults than the matching itself.
     volumes: std::sync::Mutex<Option<(Vec<u8>, Vec<u16>)>>,
+    /// The two views' ray-cast images and radiance, kept between frames for the same reason.
+    images: std::sync::Mutex<Option<ViewBuffers>>,
+}
+
+struct ViewBuffers {
+    truth: RayImage,
+    right_view: RayImage,
+    left: Vec<f32>,
+    right: Vec<f32>,
+}
+
+impl Default for ViewBuffers {
+    fn default() -> Self {
+        ViewBuffers {
+            truth: RayImage::empty(),
+            right_view: RayImage::empty(),
+            left: Vec::new(),
+            right: Vec::new(),
+        }
+    }
 }
 
 /// An IR image pair and the ray-cast truth of the left view, for inspection and export.
@@ -213,6 +233,7 @@ impl ActiveStereoD415 {
             settings,
             pattern,
             volumes: std::sync::Mutex::new(None),
+            images: std::sync::Mutex::new(None),
         }
     }
 
@@ -223,16 +244,19 @@ impl ActiveStereoD415 {
         scene: &SceneGeometry,
         world_from_left: &Iso,
         offset: f64,
-    ) -> (Vec<f32>, RayImage) {
+        view: &mut RayImage,
+        ir: &mut Vec<f32>,
+    ) {
         let k = self.rig.intrinsics;
         let s = &self.settings;
         let world_from_imager = world_from_left * nalgebra::Translation3::new(offset, 0.0, 0.0);
-        let view = RayImage::render(scene, &world_from_imager, &k, self.rig.max_range * 1.01);
+        view.render_into(scene, &world_from_imager, &k, self.rig.max_range * 1.01);
+        let view = &*view;
         // The projector in this imager's frame.
         let projector_x = self.rig.projector_offset - offset;
         let projector = pt_to_gvec(&(world_from_imager * Point3::new(projector_x, 0.0, 0.0)));
         let fb_projector = (k.fx * projector_x.abs()) as f32;
-        let mut ir = vec![0f32; k.width * k.height];
+        ir.resize(k.width * k.height, 0.0);
         ir.par_chunks_mut(k.width).enumerate().for_each_init(
             || vec![false; k.width],
             |shade, (v, row)| {
@@ -277,7 +301,6 @@ impl ActiveStereoD415 {
                 }
             },
         );
-        (ir, view)
     }
 
     /// Auto exposure, as the D415 runs it: the gain that puts the 98th percentile of the left image's
@@ -303,17 +326,18 @@ impl ActiveStereoD415 {
     fn expose(&self, radiance: &[f32], gain: f64, seed: u64) -> Vec<u8> {
         let k = self.rig.intrinsics;
         let s = &self.settings;
+        let (speckle, thermal) = (s.speckle_sigma as f32, s.thermal_sigma as f32);
         let mut ir = vec![0u8; radiance.len()];
         ir.par_chunks_mut(k.width).enumerate().for_each(|(v, row)| {
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
             rng.set_stream(v as u64);
             for (u, out) in row.iter_mut().enumerate() {
-                let speckle: f64 = rng.sample(StandardNormal);
-                let thermal: f64 = rng.sample(StandardNormal);
-                let r = radiance[v * k.width + u] as f64;
-                let grey = 255.0 * gain * r * (1.0 + s.speckle_sigma * speckle)
-                    + s.thermal_sigma * thermal;
-                *out = grey.round().clamp(0.0, 255.0) as u8;
+                // Speckle (σ ∝ signal) and thermal noise are independent Gaussians: one draw with the
+                // combined σ has the same distribution as two.
+                let noise: f32 = rng.sample(StandardNormal);
+                let signal = (255.0 * gain) as f32 * radiance[v * k.width + u];
+                let sigma = ((signal * speckle).powi(2) + thermal * thermal).sqrt();
+                *out = (signal + sigma * noise).round().clamp(0.0, 255.0) as u8;
             }
         });
         ir
@@ -326,12 +350,56 @@ impl ActiveStereoD415 {
         world_from_camera: &Iso,
         seed: u64,
     ) -> (DepthFrame, LabelImage, StereoCapture) {
+        let (frame, labels, left_ir, right_ir, disparity) =
+            self.capture_views(scene, world_from_camera, seed, |truth| truth.clone());
+        let (truth, disparity) = disparity;
+        (
+            frame,
+            labels,
+            StereoCapture {
+                left_ir,
+                right_ir,
+                truth,
+                disparity,
+            },
+        )
+    }
+
+    /// The capture, its IR pair, and `keep` applied to the left view's ray-cast truth (with the
+    /// disparity image).
+    #[allow(clippy::type_complexity)]
+    fn capture_views<T>(
+        &self,
+        scene: &SceneGeometry,
+        world_from_camera: &Iso,
+        seed: u64,
+        keep: impl FnOnce(&RayImage) -> T,
+    ) -> (DepthFrame, LabelImage, Vec<u8>, Vec<u8>, (T, Vec<f32>)) {
         let k = self.rig.intrinsics;
-        let (left, truth) = self.render_radiance(scene, world_from_camera, 0.0);
-        let (right, _) = self.render_radiance(scene, world_from_camera, self.rig.baseline);
-        let gain = self.exposure(&left);
-        let left_ir = self.expose(&left, gain, seed ^ LEFT_NOISE);
-        let right_ir = self.expose(&right, gain, seed ^ RIGHT_NOISE);
+        let mut b = self
+            .images
+            .try_lock()
+            .ok()
+            .and_then(|mut slot| slot.take())
+            .unwrap_or_default();
+        let ViewBuffers {
+            truth,
+            right_view,
+            left,
+            right,
+        } = &mut b;
+        self.render_radiance(scene, world_from_camera, 0.0, truth, left);
+        self.render_radiance(
+            scene,
+            world_from_camera,
+            self.rig.baseline,
+            right_view,
+            right,
+        );
+        let truth = &*truth;
+        let gain = self.exposure(left);
+        let left_ir = self.expose(left, gain, seed ^ LEFT_NOISE);
+        let right_ir = self.expose(right, gain, seed ^ RIGHT_NOISE);
         let disparity = self.match_pair(&left_ir, &right_ir);
         let fb = self.rig.fb();
         let (min_z, max_z) = (self.rig.min_z(), self.rig.max_z());
@@ -354,21 +422,22 @@ impl ActiveStereoD415 {
                     }
                     let zq = self.rig.quantize_depth(z);
                     drow[u] = zq;
-                    lrow[u] = label_near(&truth, u, v, zq);
+                    lrow[u] = label_near(truth, u, v, zq);
                 }
             });
+        let kept = keep(truth);
+        if let Ok(mut slot) = self.images.try_lock() {
+            *slot = Some(b);
+        }
         (
             DepthFrame {
                 intrinsics: k,
                 depth,
             },
             LabelImage { labels },
-            StereoCapture {
-                left_ir,
-                right_ir,
-                truth,
-                disparity,
-            },
+            left_ir,
+            right_ir,
+            (kept, disparity),
         )
     }
 
@@ -395,11 +464,12 @@ impl ActiveStereoD415 {
         cost.par_chunks_mut(w * nd)
             .enumerate()
             .for_each(|(v, row)| {
-                row.fill(CENSUS_BITS);
                 let (lrow, rrow) = (&cl[v * w..(v + 1) * w], &cr[v * w..(v + 1) * w]);
                 for u in 0..w {
                     let c = &mut row[u * nd..(u + 1) * nd];
                     let reach = (u + 1).saturating_sub(shift).min(nd);
+                    // Disparities reaching past the right image's left edge cost the most.
+                    c[reach..].fill(CENSUS_BITS);
                     if reach == 0 {
                         continue;
                     }
@@ -527,6 +597,10 @@ fn subpixel(left: &[u8], right: &[u8], w: usize, h: usize, u: usize, v: usize, d
 fn label_near(truth: &RayImage, u: usize, v: usize, z: f32) -> HitLabel {
     let k = &truth.intrinsics;
     let tolerance = 0.005 + 0.02 * z;
+    let own = v * k.width + u;
+    if truth.depth[own] > 0.0 && (truth.depth[own] - z).abs() < tolerance {
+        return truth.label[own];
+    }
     let mut best: Option<(f32, HitLabel)> = None;
     for dv in -2isize..=2 {
         for du in -2isize..=2 {
@@ -611,7 +685,6 @@ fn aggregate_horizontal(cost: &[u8], sum: &mut [u16], w: usize, nd: usize, p1: u
         .for_each_init(
             || (vec![0u8; nd], vec![0u8; nd]),
             |(prev, cur), (srow, crow)| {
-                srow.fill(0);
                 for order in [true, false] {
                     let mut min_prev = 0;
                     for step in 0..w {
@@ -622,8 +695,16 @@ fn aggregate_horizontal(cost: &[u8], sum: &mut [u16], w: usize, nd: usize, p1: u
                         } else {
                             path_step(c, prev, min_prev, cur, p1, p2)
                         };
-                        for (s, &x) in srow[u * nd..(u + 1) * nd].iter_mut().zip(cur.iter()) {
-                            *s += x as u16;
+                        let s = &mut srow[u * nd..(u + 1) * nd];
+                        if order {
+                            // The first path initializes the sums (no separate clearing pass).
+                            for (s, &x) in s.iter_mut().zip(cur.iter()) {
+                                *s = x as u16;
+                            }
+                        } else {
+                            for (s, &x) in s.iter_mut().zip(cur.iter()) {
+                                *s += x as u16;
+                            }
                         }
                         std::mem::swap(prev, cur);
                     }
@@ -857,7 +938,7 @@ impl DepthSensor for ActiveStereoD415 {
         world_from_camera: &Iso,
         seed: u64,
     ) -> (DepthFrame, LabelImage) {
-        let (frame, labels, _) = self.capture_full(scene, world_from_camera, seed);
+        let (frame, labels, ..) = self.capture_views(scene, world_from_camera, seed, |_| ());
         (frame, labels)
     }
 
@@ -867,7 +948,8 @@ impl DepthSensor for ActiveStereoD415 {
         world_from_camera: &Iso,
         seed: u64,
     ) -> (DepthFrame, LabelImage, Vec<GreyImage>) {
-        let (frame, labels, full) = self.capture_full(scene, world_from_camera, seed);
+        let (frame, labels, left_ir, right_ir, _) =
+            self.capture_views(scene, world_from_camera, seed, |_| ());
         let k = self.rig.intrinsics;
         let image = |name, pixels| GreyImage {
             name,
@@ -875,10 +957,7 @@ impl DepthSensor for ActiveStereoD415 {
             height: k.height,
             pixels,
         };
-        let views = vec![
-            image("ir_left", full.left_ir),
-            image("ir_right", full.right_ir),
-        ];
+        let views = vec![image("ir_left", left_ir), image("ir_right", right_ir)];
         (frame, labels, views)
     }
 }
