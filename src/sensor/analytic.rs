@@ -367,8 +367,8 @@ impl DepthSensor for AnalyticD415 {
                     let [du, dv, white] = draws[i];
                     let (x, y) = (u as f64 + 0.5 + du as f64, v as f64 + 0.5 + dv as f64);
                     let d =
-                        bilinear(&disparity, &k, x, y, max_spread).unwrap_or(disparity[i]) as f64;
-                    let g = correlated_noise(&draws, &k, x, y).unwrap_or(white) as f64;
+                        bilinear(disparity, &k, x, y, max_spread).unwrap_or(disparity[i]) as f64;
+                    let g = correlated_noise(draws, &k, x, y).unwrap_or(white) as f64;
                     let sigma = if state.shadowed {
                         s.subpixel_sigma * s.shadow_noise_factor
                     } else {
