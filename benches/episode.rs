@@ -1,5 +1,5 @@
-//! Benchmarks of the hot paths: one full episode (with its per-stage breakdown printed), the depth render
-//! and the grasp generator.
+//! Benchmarks of the hot paths: one full episode (with its per-stage breakdown printed) and the grasp
+//! generator. The depth models are in `benches/sensor.rs`.
 //!
 //! Run: `cargo bench --bench episode`
 
@@ -77,14 +77,8 @@ fn benches(c: &mut Criterion) {
     let links = rig.robot.world_link_poses(&rig.observe_q);
     let camera = links[rig.robot.camera_link];
     let geometry = SceneGeometry::new(&scene, &scene.world_from_object, &rig.robot, &links);
+    // Depth models have their own benches (benches/sensor.rs); this one only needs a cloud.
     let sensor = IdealDepthCamera::d415(848, 480);
-    let mut g = c.benchmark_group("sensor");
-    g.sample_size(20);
-    g.bench_function("ideal_depth_848x480", |b| {
-        b.iter(|| sensor.capture(&geometry, &camera, 0))
-    });
-    g.finish();
-
     let (frame, labels) = sensor.capture(&geometry, &camera, 0);
     let (cloud, truth) = back_project(
         &frame,

@@ -5,14 +5,19 @@
 //!
 //! Our own SGM: the maintained Rust stereo crates we could find wrap OpenCV (a C++ build we do not want in
 //! a `cargo build`) or do plain block matching. This one keeps the cost volume as one contiguous `u8`
-//! buffer (pixel-major, disparity-minor), aggregates `u16` path costs with loops the compiler
-//! vectorizes, runs horizontal paths in parallel over rows and the other paths row by row in parallel
-//! over column chunks, and allocates per frame, never per pixel.
+//! buffer (pixel-major, disparity-minor) and the path sums as `u16`, reused between frames; path costs
+//! are `u8` in loops the compiler vectorizes; horizontal paths run in parallel over rows, vertical ones
+//! over column strips, diagonal ones row by row over column chunks. Nothing is allocated per pixel.
 //!
-//! Image formation (SAPIEN's D415 preset, `facts.md`): intensity ∝ albedo·(projector·pattern·cos θ/r² +
-//! ambient); multiplicative speckle (Gamma, shape 1333 — at that shape indistinguishable from a normal
-//! of σ = 1/√1333, which we draw instead) and additive thermal noise (σ = 0.25 on 0–255); 8-bit IR.
-//! Matching: 7×7 census, P1 = 8, P2 = 32, uniqueness 15 %, left–right check ≤ 1 px, 3×3 median.
+//! Image formation (after SAPIEN's D415 preset, `facts.md`): intensity ∝ albedo·(projector·pattern·
+//! cos θ/r² + ambient), auto-exposed so the brightest 2 % sit near full scale; multiplicative speckle
+//! (Gamma, shape 1333 — at that shape indistinguishable from a normal of σ = 1/√1333) and additive thermal
+//! noise (σ = 0.25 on 0–255), drawn as one normal of the combined σ; 8-bit IR.
+//! Matching: 7×7 census, 4 (or 8) SGM paths with P1 = 8, P2 = 32, winner-takes-all with a 15 %
+//! uniqueness ratio, subpixel refinement by a parabola through the SSD of the IR intensities (census
+//! costs lock subpixel estimates to integers), left–right check ≤ 1 px against the right view's own
+//! winner, 3×3 median, and a speckle filter (OpenCV's `filterSpeckles`) that removes small islands of
+//! mismatches.
 
 use nalgebra::{Point3, Vector3};
 use rand::Rng;
