@@ -62,12 +62,12 @@ fn benches(c: &mut Criterion) {
     let spec = s
         .specs
         .iter()
-        .find(|e| e.object == "pot_lid" && e.placement == 0)
-        .expect("pot lid episode")
+        .find(|e| e.object == "hammer" && e.placement == 0)
+        .expect("hammer episode")
         .clone();
     let mut g = c.benchmark_group("episode");
     g.sample_size(10).measurement_time(Duration::from_secs(20));
-    g.bench_function("smoke_pot_lid_full", |b| b.iter(|| s.run_one(&spec)));
+    g.bench_function("smoke_hammer_full", |b| b.iter(|| s.run_one(&spec)));
     g.finish();
 
     // The observation the episode captures: the object placed, the robot at its observation pose.

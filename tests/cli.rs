@@ -144,3 +144,34 @@ fn validate_sensor_prints_the_table_and_exits_zero() {
     assert!(stdout.contains("16/16 checks pass"), "{stdout}");
     assert!(stdout.contains("occlusion band"), "{stdout}");
 }
+
+/// Same seed → the same depth image whatever `RAYON_NUM_THREADS` says (bytes of the 16-bit PNG).
+#[test]
+fn rendered_depth_is_identical_on_one_and_two_threads() {
+    let render = |threads: &str, sensor: &str| {
+        let dir = tempfile::tempdir().unwrap();
+        let status = partgrasp()
+            .env("RAYON_NUM_THREADS", threads)
+            .args([
+                "render",
+                "scenarios/smoke.toml",
+                "--episode",
+                "hammer-handle-franka_panda-part_of_object-p1",
+                "--sensor",
+                sensor,
+                "--out",
+            ])
+            .arg(dir.path())
+            .status()
+            .unwrap();
+        assert!(status.success());
+        std::fs::read(
+            dir.path()
+                .join("hammer-handle-franka_panda-part_of_object-p1/depth.png"),
+        )
+        .unwrap()
+    };
+    for sensor in ["analytic", "active-stereo"] {
+        assert_eq!(render("1", sensor), render("2", sensor), "{sensor}");
+    }
+}

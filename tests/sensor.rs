@@ -230,3 +230,41 @@ fn ply_has_a_header_that_counts_its_points() {
 fn episodes_default_to_the_analytic_d415() {
     assert_eq!(SensorKind::default(), SensorKind::Analytic);
 }
+
+/// The options that change the model: 8 SGM paths still measure a plane; flying-pixel edges put points
+/// between foreground and background where fattening puts none.
+#[test]
+fn eight_paths_and_flying_pixels_behave() {
+    let rig = partgrasp::sensor::CameraSpec::d415("", 640, 360).rig();
+    let camera = Iso::identity();
+    let eight = ActiveStereoD415::new(
+        rig,
+        partgrasp::sensor::StereoSettings {
+            paths: 8,
+            ..Default::default()
+        },
+    );
+    let (frame, _) = eight.capture(&plane_scene(0.6), &camera, 2);
+    let stats = validate::measure_plane(&frame, &rig, 0.6);
+    assert!(stats.fill_rate >= 0.95, "{stats:?}");
+    assert!(stats.rms <= 2.0 * stats.predicted_rms, "{stats:?}");
+
+    let between = |mode| {
+        let sensor = AnalyticD415::new(
+            rig,
+            AnalyticSettings {
+                edge_mode: mode,
+                edge_width: 2,
+                ..Default::default()
+            },
+        );
+        let (frame, _) = sensor.capture(&bar_scene(0.5, 0.9, 0.04), &camera, 2);
+        frame
+            .depth
+            .iter()
+            .filter(|z| **z > 0.55 && **z < 0.85)
+            .count()
+    };
+    assert_eq!(between(partgrasp::sensor::EdgeMode::Fatten), 0);
+    assert!(between(partgrasp::sensor::EdgeMode::Flying) > 100);
+}
