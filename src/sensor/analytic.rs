@@ -199,9 +199,9 @@ impl AnalyticD415 {
     }
 }
 
-/// Bilinear sample of `values` at continuous pixel coordinates (pixel centres at integer + 0.5), or
-/// `None` when a tap falls outside or is invalid (0) or the taps straddle a jump larger than `max_spread`.
-fn bilinear(values: &[f32], k: &Intrinsics, x: f64, y: f64, max_spread: f32) -> Option<f32> {
+/// The four pixels around continuous pixel coordinates (x, y) (pixel centres at integer + 0.5) and their
+/// bilinear weights, or `None` when a tap falls outside the image.
+fn bilinear_taps(k: &Intrinsics, x: f64, y: f64) -> Option<([usize; 4], [f32; 4])> {
     let (fx, fy) = (x - 0.5, y - 0.5);
     let (u0, v0) = (fx.floor(), fy.floor());
     if u0 < 0.0 || v0 < 0.0 || u0 + 1.0 >= k.width as f64 || v0 + 1.0 >= k.height as f64 {
@@ -209,19 +209,23 @@ fn bilinear(values: &[f32], k: &Intrinsics, x: f64, y: f64, max_spread: f32) -> 
     }
     let (a, b) = ((fx - u0) as f32, (fy - v0) as f32);
     let i = v0 as usize * k.width + u0 as usize;
-    let taps = [
-        values[i],
-        values[i + 1],
-        values[i + k.width],
-        values[i + k.width + 1],
-    ];
-    let (lo, hi) = taps
-        .iter()
-        .fold((f32::INFINITY, 0.0f32), |(l, h), &t| (l.min(t), h.max(t)));
+    Some((
+        [i, i + 1, i + k.width, i + k.width + 1],
+        [(1.0 - a) * (1.0 - b), a * (1.0 - b), (1.0 - a) * b, a * b],
+    ))
+}
+
+/// Bilinear sample of `values` at (x, y), or `None` when a tap falls outside or is invalid (0) or the
+/// taps straddle a jump larger than `max_spread`.
+fn bilinear(values: &[f32], k: &Intrinsics, x: f64, y: f64, max_spread: f32) -> Option<f32> {
+    let (taps, weights) = bilinear_taps(k, x, y)?;
+    let (lo, hi) = taps.iter().fold((f32::INFINITY, 0.0f32), |(l, h), &t| {
+        (l.min(values[t]), h.max(values[t]))
+    });
     if lo <= 0.0 || hi - lo > max_spread {
         return None;
     }
-    Some((1.0 - b) * ((1.0 - a) * taps[0] + a * taps[1]) + b * ((1.0 - a) * taps[2] + a * taps[3]))
+    Some(taps.iter().zip(weights).map(|(&t, w)| w * values[t]).sum())
 }
 
 /// Per pixel, the largest disparity of a measurable (`noisy > 0`) pixel within `radius` (square window).
@@ -259,30 +263,19 @@ fn window_max_disparity(
 
 /// The white noise of `draws` bilinearly resampled at (x, y), scaled back to unit variance.
 fn correlated_noise(draws: &[[f32; 3]], k: &Intrinsics, x: f64, y: f64) -> Option<f32> {
-    let (fx, fy) = (x - 0.5, y - 0.5);
-    let (u0, v0) = (fx.floor(), fy.floor());
-    if u0 < 0.0 || v0 < 0.0 || u0 + 1.0 >= k.width as f64 || v0 + 1.0 >= k.height as f64 {
-        return None;
-    }
-    let (a, b) = ((fx - u0) as f32, (fy - v0) as f32);
-    let i = v0 as usize * k.width + u0 as usize;
-    let weights = [(1.0 - a) * (1.0 - b), a * (1.0 - b), (1.0 - a) * b, a * b];
-    let taps = [i, i + 1, i + k.width, i + k.width + 1];
-    let (mut sum, mut norm) = (0.0, 0.0);
-    for (w, t) in weights.iter().zip(taps) {
-        sum += w * draws[t][2];
-        norm += w * w;
-    }
+    let (taps, weights) = bilinear_taps(k, x, y)?;
+    let sum: f32 = taps
+        .iter()
+        .zip(weights)
+        .map(|(&t, w)| w * draws[t][2])
+        .sum();
+    let norm: f32 = weights.iter().map(|w| w * w).sum();
     Some(sum / norm.sqrt())
 }
 
 impl DepthSensor for AnalyticD415 {
     fn name(&self) -> &'static str {
         "analytic"
-    }
-
-    fn intrinsics(&self) -> &Intrinsics {
-        &self.rig.intrinsics
     }
 
     fn rig(&self) -> &StereoRig {

@@ -93,9 +93,11 @@ pub struct GreyImage {
 /// A depth camera. `seed` drives any noise, so the same seed gives the same image.
 pub trait DepthSensor: Send + Sync {
     fn name(&self) -> &'static str;
-    fn intrinsics(&self) -> &Intrinsics;
-    /// The rig the depth is computed for (its depth unit, range, baseline).
+    /// The rig the depth is computed for (intrinsics, depth unit, range, baseline).
     fn rig(&self) -> &StereoRig;
+    fn intrinsics(&self) -> &Intrinsics {
+        &self.rig().intrinsics
+    }
     fn capture(
         &self,
         scene: &SceneGeometry,
@@ -136,10 +138,6 @@ impl IdealDepthCamera {
 impl DepthSensor for IdealDepthCamera {
     fn name(&self) -> &'static str {
         "ideal"
-    }
-
-    fn intrinsics(&self) -> &Intrinsics {
-        &self.rig.intrinsics
     }
 
     fn rig(&self) -> &StereoRig {

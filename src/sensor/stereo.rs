@@ -929,10 +929,6 @@ impl DepthSensor for ActiveStereoD415 {
         "active_stereo"
     }
 
-    fn intrinsics(&self) -> &Intrinsics {
-        &self.rig.intrinsics
-    }
-
     fn rig(&self) -> &StereoRig {
         &self.rig
     }
