@@ -10,10 +10,9 @@
 use parry3d::shape::SharedShape;
 use serde::Serialize;
 
-use super::ActiveStereoD415;
 use super::{
-    AnalyticD415, AnalyticSettings, CameraSpec, DepthFrame, DepthSensor, HitLabel, SceneGeometry,
-    StereoRig, StereoSettings, Surface,
+    ActiveStereoD415, AnalyticD415, AnalyticSettings, CameraSpec, DepthFrame, DepthSensor,
+    HitLabel, SceneGeometry, StereoRig, StereoSettings, Surface,
 };
 use crate::math::Iso;
 
