@@ -127,6 +127,10 @@ impl Scenario {
                 "at least one [[objects]] entry",
             ));
         }
+        file.settings
+            .sensor
+            .validate()
+            .map_err(|(field, expected)| Error::invalid(path, field, expected))?;
         let layout = Layout::load(&dir.join(&file.layout))?;
         let mut objects = BTreeMap::new();
         for (i, entry) in file.objects.iter().enumerate() {

@@ -175,3 +175,32 @@ fn rendered_depth_is_identical_on_one_and_two_threads() {
         assert_eq!(render("1", sensor), render("2", sensor), "{sensor}");
     }
 }
+
+#[test]
+fn run_with_captures_writes_each_episodes_view() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let status = partgrasp()
+        .args([
+            "run",
+            "scenarios/smoke.toml",
+            "--quiet",
+            "--captures",
+            "--sensor",
+            "ideal",
+            "--only",
+            "pot_lid-knob-franka_panda-part_of_object-p1",
+            "--out",
+        ])
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let capture = out.join("captures/pot_lid-knob-franka_panda-part_of_object-p1");
+    for file in ["depth.png", "cloud.ply", "view.ply", "camera.json"] {
+        assert!(capture.join(file).is_file(), "missing {file}");
+    }
+    let line = std::fs::read_to_string(out.join("episodes.jsonl")).unwrap();
+    let record: serde_json::Value = serde_json::from_str(line.trim()).unwrap();
+    assert_eq!(record["sensor"], "ideal");
+}

@@ -318,3 +318,43 @@ fn camera_projector_outside_the_baseline_is_rejected() {
         "{err:?}"
     );
 }
+
+#[test]
+fn sensor_settings_out_of_range_name_the_field() {
+    let dir = tempfile::tempdir().unwrap();
+    assets(dir.path());
+    for (table, line, field) in [
+        (
+            "active_stereo",
+            "paths = 6",
+            "settings.sensor.active_stereo.paths",
+        ),
+        (
+            "active_stereo",
+            "p2 = 250",
+            "settings.sensor.active_stereo.p2",
+        ),
+        (
+            "analytic",
+            "subpixel_sigma = -0.1",
+            "settings.sensor.analytic.subpixel_sigma",
+        ),
+        (
+            "analytic",
+            "max_incidence_deg = 120.0",
+            "settings.sensor.analytic.max_incidence_deg",
+        ),
+    ] {
+        let text = format!("{GOOD_SCENARIO}\n[settings.sensor.{table}]\n{line}\n");
+        let (msg, err) = scenario_error(dir.path(), &text);
+        assert!(
+            matches!(&err, Error::InvalidField { field: f, .. } if f == field),
+            "{line}: {err:?}"
+        );
+        assert!(msg.contains("t.toml"), "{msg}");
+    }
+    // A misspelt option is a TOML error naming it, not silently ignored.
+    let text = format!("{GOOD_SCENARIO}\n[settings.sensor.analytic]\nedge_widht = 2\n");
+    let (msg, _) = scenario_error(dir.path(), &text);
+    assert!(msg.contains("edge_widht"), "{msg}");
+}

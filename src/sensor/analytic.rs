@@ -84,6 +84,33 @@ impl Default for AnalyticSettings {
     }
 }
 
+impl AnalyticSettings {
+    /// Checks the numbers; the error names the field and what was expected.
+    pub fn validate(&self) -> std::result::Result<(), (&'static str, String)> {
+        let non_negative = [
+            ("subpixel_sigma", self.subpixel_sigma),
+            ("shift_sigma", self.shift_sigma),
+            ("subpixel_step", self.subpixel_step),
+            ("shadow_noise_factor", self.shadow_noise_factor),
+        ];
+        for (name, v) in non_negative {
+            if !(v >= 0.0 && v.is_finite()) {
+                return Err((name, format!("a non-negative number, not {v}")));
+            }
+        }
+        if !(self.max_incidence_deg > 0.0 && self.max_incidence_deg <= 90.0) {
+            return Err(("max_incidence_deg", "an angle in (0, 90] degrees".into()));
+        }
+        if !(self.edge_jump_px > 0.0 && self.edge_jump_px.is_finite()) {
+            return Err(("edge_jump_px", "a positive disparity step (px)".into()));
+        }
+        if self.edge_width > 16 {
+            return Err(("edge_width", "at most 16 px".into()));
+        }
+        Ok(())
+    }
+}
+
 /// The analytic D415.
 #[derive(Debug)]
 pub struct AnalyticD415 {

@@ -192,6 +192,19 @@ pub struct SensorSettings {
     pub active_stereo: StereoSettings,
 }
 
+impl SensorSettings {
+    /// Checks both models' parameters; the error names the field (as it is written in a scenario) and
+    /// what was expected.
+    pub fn validate(&self) -> std::result::Result<(), (String, String)> {
+        self.analytic
+            .validate()
+            .map_err(|(f, e)| (format!("settings.sensor.analytic.{f}"), e))?;
+        self.active_stereo
+            .validate()
+            .map_err(|(f, e)| (format!("settings.sensor.active_stereo.{f}"), e))
+    }
+}
+
 impl SensorKind {
     pub fn name(&self) -> &'static str {
         match self {

@@ -113,6 +113,32 @@ impl StereoSettings {
         if CENSUS_BITS as u32 + self.p1 as u32 + self.p2 as u32 > 255 {
             return Err(("p2", "p1 + p2 ≤ 207, so path costs fit in 8 bits".into()));
         }
+        let non_negative = [
+            ("projector_power", self.projector_power),
+            ("ambient", self.ambient),
+            ("speckle_sigma", self.speckle_sigma),
+            ("thermal_sigma", self.thermal_sigma),
+            ("uniqueness", self.uniqueness),
+            ("lr_max_diff", self.lr_max_diff),
+            ("speckle_range", self.speckle_range),
+        ];
+        for (name, v) in non_negative {
+            if !(v >= 0.0 && v.is_finite()) {
+                return Err((name, format!("a non-negative number, not {v}")));
+            }
+        }
+        if !(self.dot_density > 0.0 && self.dot_density <= 1.0) {
+            return Err(("dot_density", "a fraction in (0, 1]".into()));
+        }
+        if !(self.dot_sigma_px > 0.0 && self.dot_sigma_px <= 4.0) {
+            return Err(("dot_sigma_px", "a dot radius in (0, 4] px".into()));
+        }
+        if !(self.exposure_target > 0.0 && self.exposure_target <= 1.0 && self.max_gain > 0.0) {
+            return Err((
+                "exposure_target",
+                "a fraction of full scale in (0, 1], with a positive max_gain".into(),
+            ));
+        }
         Ok(())
     }
 }
