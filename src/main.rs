@@ -8,7 +8,7 @@ use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use partgrasp::physics::validate::{self, Bench};
 use partgrasp::physics::{EngineKind, PhysicsSettings};
-use partgrasp::report;
+use partgrasp::report::{self, compare};
 use partgrasp::robot::Robot;
 use partgrasp::scenario::Scenario;
 use partgrasp::scene::{Layout, ObjectSpec};
@@ -58,6 +58,37 @@ enum Command {
     },
     /// Run the physics validation scenes (closed-form predictions vs what the engine does) and print
     /// the predicted/measured table. Exits non-zero if any check fails.
+    /// Rewrite a run's report.json and report.md from its episodes.jsonl, and print the table.
+    Report {
+        /// Run directory (holding episodes.jsonl).
+        run: PathBuf,
+    },
+    /// Compare a candidate run with a baseline: per object × robot, the change in success with a
+    /// two-sided Fisher exact test (Holm-corrected). Exits 1 when any regression is found.
+    Compare {
+        /// Baseline: a run directory or its report.json.
+        baseline: PathBuf,
+        /// Candidate: a run directory or its report.json.
+        candidate: PathBuf,
+        /// Significance level after Holm's correction.
+        #[arg(long, default_value_t = 0.05)]
+        alpha: f64,
+        /// Also a regression: a drop in success rate larger than this (0–1), significant or not.
+        #[arg(long)]
+        max_drop: Option<f64>,
+        /// Also a regression: a candidate success rate below this (0–1).
+        #[arg(long)]
+        min_success: Option<f64>,
+        /// Write JUnit XML here (one test case per object × robot).
+        #[arg(long)]
+        junit: Option<PathBuf>,
+        /// Write the Markdown summary here (it is printed either way).
+        #[arg(long)]
+        markdown: Option<PathBuf>,
+        /// Print the comparison as JSON instead of Markdown.
+        #[arg(long)]
+        json: bool,
+    },
     ValidatePhysics {
         /// Physics engine to validate.
         #[arg(long, value_enum, default_value = "rapier")]
@@ -175,6 +206,65 @@ fn validate_physics(
         anyhow::bail!("{failed} physics validation checks failed");
     }
     Ok(())
+}
+
+/// A run directory's report (rebuilt from its episodes), or a report.json as written.
+fn load_report(path: &Path) -> Result<report::Report> {
+    if path.is_dir() {
+        let episodes = path.join("episodes.jsonl");
+        let records = report::read_episodes(&episodes)
+            .with_context(|| format!("reading {}", episodes.display()))?;
+        Ok(report::Report::new(&records))
+    } else {
+        report::Report::load(path).with_context(|| format!("reading {}", path.display()))
+    }
+}
+
+fn report_run(run: &Path) -> Result<()> {
+    let episodes = run.join("episodes.jsonl");
+    let records = report::read_episodes(&episodes)
+        .with_context(|| format!("reading {}", episodes.display()))?;
+    report::Report::new(&records).write(run)?;
+    print!("{}", report::table(&records));
+    println!(
+        "reports: {}, {}",
+        run.join("report.json").display(),
+        run.join("report.md").display()
+    );
+    Ok(())
+}
+
+fn compare_runs(
+    baseline: &Path,
+    candidate: &Path,
+    thresholds: compare::Thresholds,
+    junit: Option<&Path>,
+    markdown: Option<&Path>,
+    json: bool,
+) -> Result<()> {
+    let base = load_report(baseline)?;
+    let cand = load_report(candidate)?;
+    let comparison = compare::compare(&base, &cand, thresholds);
+    let summary = comparison.markdown();
+    if let Some(path) = junit {
+        std::fs::write(
+            path,
+            comparison.junit(&format!("partgrasp.{}", cand.scenario)),
+        )
+        .with_context(|| format!("writing {}", path.display()))?;
+    }
+    if let Some(path) = markdown {
+        std::fs::write(path, &summary).with_context(|| format!("writing {}", path.display()))?;
+    }
+    if json {
+        println!("{}", serde_json::to_string_pretty(&comparison)?);
+    } else {
+        print!("{summary}");
+    }
+    match comparison.regressions() {
+        0 => Ok(()),
+        n => anyhow::bail!("{n} regression(s) against {}", baseline.display()),
+    }
 }
 
 fn validate_sensor(seed: u64, json: bool) -> Result<()> {
@@ -348,6 +438,7 @@ fn run(args: RunArgs) -> Result<()> {
         bar.inc(1);
     })?;
     bar.finish_and_clear();
+    report::Report::new(&records).write(&dir)?;
     if json {
         println!(
             "{}",
@@ -355,6 +446,7 @@ fn run(args: RunArgs) -> Result<()> {
         );
     } else if !quiet {
         print!("{}", report::table(&records));
+        println!("{}", report::Report::new(&records).headline);
         println!("episodes: {}", episodes.display());
     }
     Ok(())
@@ -365,6 +457,28 @@ fn main() -> Result<()> {
     match cli.command {
         Command::Run(args) => run(args),
         Command::ValidateSensor { seed, json } => validate_sensor(seed, json),
+        Command::Report { run } => report_run(&run),
+        Command::Compare {
+            baseline,
+            candidate,
+            alpha,
+            max_drop,
+            min_success,
+            junit,
+            markdown,
+            json,
+        } => compare_runs(
+            &baseline,
+            &candidate,
+            compare::Thresholds {
+                alpha,
+                max_drop,
+                min_success,
+            },
+            junit.as_deref(),
+            markdown.as_deref(),
+            json,
+        ),
         Command::Render {
             scenario,
             episode,

@@ -1,0 +1,300 @@
+//! Summaries of finished episodes: the per-object table printed after a run, `report.json` (machine
+//! readable) and `report.md`, with Wilson 95 % intervals on every success rate and the overall numbers in
+//! the UniPart paper's form.
+
+use std::collections::BTreeMap;
+use std::fmt::Write;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::episode::EpisodeRecord;
+use crate::error::{Error, Result};
+
+pub mod compare;
+
+/// The UniPart paper's real-robot numbers (`facts.md`): part-segmentation accuracy and grasp success.
+pub const PAPER_SEGMENTATION_ACCURACY: f64 = 0.905;
+pub const PAPER_GRASP_SUCCESS: f64 = 0.850;
+
+/// A segmentation counts as accurate when its IoU with the true part is at least this (the paper judged
+/// by inspection; IoU ≥ 0.5 is the usual stand-in).
+pub const ACCURATE_IOU: f64 = 0.5;
+
+/// Wilson score interval at 95 % (z = 1.96) for `k` successes in `n` trials; (0, 1) when n = 0.
+pub fn wilson_interval(k: usize, n: usize) -> (f64, f64) {
+    if n == 0 {
+        return (0.0, 1.0);
+    }
+    let z = 1.959_963_984_540_054_f64;
+    let (n, p) = (n as f64, k as f64 / n as f64);
+    let denom = 1.0 + z * z / n;
+    let centre = (p + z * z / (2.0 * n)) / denom;
+    let half = z * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt() / denom;
+    ((centre - half).max(0.0), (centre + half).min(1.0))
+}
+
+/// Aggregate of the episodes of one object × robot.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct ObjectSummary {
+    pub object: String,
+    pub part: String,
+    pub robot: String,
+    pub episodes: usize,
+    pub successes: usize,
+    /// Episodes whose physics crossed an invariant bound (scored `sim_fault`, neither success nor
+    /// a grasp failure).
+    pub sim_faults: usize,
+    pub mean_seg_iou: Option<f64>,
+    /// Fraction of episodes whose segmentation IoU is ≥ 0.5 (of those with an IoU).
+    pub seg_accuracy: Option<f64>,
+    /// Wilson 95 % interval of the success rate.
+    pub success_interval: (f64, f64),
+    pub failures: BTreeMap<String, usize>,
+}
+
+impl ObjectSummary {
+    pub fn success_rate(&self) -> f64 {
+        self.successes as f64 / self.episodes.max(1) as f64
+    }
+}
+
+/// Groups records by (object, robot), in name order.
+pub fn summarize(records: &[EpisodeRecord]) -> Vec<ObjectSummary> {
+    let mut groups: BTreeMap<(String, String), Vec<&EpisodeRecord>> = BTreeMap::new();
+    for r in records {
+        groups
+            .entry((r.object.clone(), r.robot.clone()))
+            .or_default()
+            .push(r);
+    }
+    groups
+        .into_iter()
+        .map(|((object, robot), rs)| {
+            let ious: Vec<f64> = rs.iter().filter_map(|r| r.seg_iou).collect();
+            let mut failures = BTreeMap::new();
+            for r in &rs {
+                if let Some(f) = r.failure {
+                    *failures.entry(f.as_str().to_string()).or_insert(0) += 1;
+                }
+            }
+            let successes = rs.iter().filter(|r| r.success).count();
+            ObjectSummary {
+                part: rs[0].part.clone(),
+                episodes: rs.len(),
+                successes,
+                success_interval: wilson_interval(successes, rs.len()),
+                seg_accuracy: seg_accuracy(&ious),
+                sim_faults: rs
+                    .iter()
+                    .filter(|r| r.failure == Some(crate::score::FailureReason::SimFault))
+                    .count(),
+                mean_seg_iou: (!ious.is_empty())
+                    .then(|| ious.iter().sum::<f64>() / ious.len() as f64),
+                failures,
+                object,
+                robot,
+            }
+        })
+        .collect()
+}
+
+/// The per-object table as plain text.
+pub fn table(records: &[EpisodeRecord]) -> String {
+    let rows = summarize(records);
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{:<16} {:<10} {:<14} {:>8} {:>9} {:>8} {:>10}  failures",
+        "object", "part", "robot", "episodes", "success", "seg IoU", "sim faults"
+    );
+    for r in &rows {
+        let failures = if r.failures.is_empty() {
+            "-".to_string()
+        } else {
+            r.failures
+                .iter()
+                .map(|(k, v)| format!("{k}:{v}"))
+                .collect::<Vec<_>>()
+                .join(" ")
+        };
+        let _ = writeln!(
+            s,
+            "{:<16} {:<10} {:<14} {:>8} {:>8.1}% {:>8} {:>10}  {}",
+            r.object,
+            r.part,
+            r.robot,
+            r.episodes,
+            100.0 * r.success_rate(),
+            r.mean_seg_iou
+                .map_or("-".to_string(), |v| format!("{v:.3}")),
+            r.sim_faults,
+            failures
+        );
+    }
+    let n = records.len();
+    let ok = records.iter().filter(|r| r.success).count();
+    let ious: Vec<f64> = records.iter().filter_map(|r| r.seg_iou).collect();
+    let _ = writeln!(
+        s,
+        "overall: {ok}/{n} grasps succeeded ({:.1}%), mean seg IoU {}",
+        100.0 * ok as f64 / n.max(1) as f64,
+        if ious.is_empty() {
+            "-".to_string()
+        } else {
+            format!("{:.3}", ious.iter().sum::<f64>() / ious.len() as f64)
+        }
+    );
+    s
+}
+
+fn seg_accuracy(ious: &[f64]) -> Option<f64> {
+    (!ious.is_empty())
+        .then(|| ious.iter().filter(|v| **v >= ACCURATE_IOU).count() as f64 / ious.len() as f64)
+}
+
+/// `report.json`: the run's summary, per object × robot and overall.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Report {
+    pub scenario: String,
+    pub episodes: usize,
+    pub successes: usize,
+    pub success_rate: f64,
+    pub success_interval: (f64, f64),
+    pub sim_faults: usize,
+    pub mean_seg_iou: Option<f64>,
+    pub seg_accuracy: Option<f64>,
+    /// The overall numbers as the paper states them.
+    pub headline: String,
+    pub objects: Vec<ObjectSummary>,
+}
+
+impl Report {
+    pub fn new(records: &[EpisodeRecord]) -> Self {
+        let n = records.len();
+        let ok = records.iter().filter(|r| r.success).count();
+        let ious: Vec<f64> = records.iter().filter_map(|r| r.seg_iou).collect();
+        let accuracy = seg_accuracy(&ious);
+        let rate = ok as f64 / n.max(1) as f64;
+        Report {
+            scenario: records.first().map_or(String::new(), |r| r.scenario.clone()),
+            episodes: n,
+            successes: ok,
+            success_rate: rate,
+            success_interval: wilson_interval(ok, n),
+            sim_faults: records
+                .iter()
+                .filter(|r| r.failure == Some(crate::score::FailureReason::SimFault))
+                .count(),
+            mean_seg_iou: (!ious.is_empty()).then(|| ious.iter().sum::<f64>() / ious.len() as f64),
+            seg_accuracy: accuracy,
+            headline: format!(
+                "part segmentation accuracy {} (paper: {:.1} %), grasp success {:.1} % (paper: {:.1} %)",
+                accuracy.map_or("-".to_string(), |a| format!("{:.1} %", 100.0 * a)),
+                100.0 * PAPER_SEGMENTATION_ACCURACY,
+                100.0 * rate,
+                100.0 * PAPER_GRASP_SUCCESS
+            ),
+            objects: summarize(records),
+        }
+    }
+
+    /// The report as Markdown (a table per object × robot, then the headline).
+    pub fn markdown(&self) -> String {
+        let mut s = String::new();
+        let _ = writeln!(s, "# partgrasp report: {}\n", self.scenario);
+        let _ = writeln!(s, "**{}**\n", self.headline);
+        let _ = writeln!(
+            s,
+            "{}/{} episodes succeeded ({:.1} %, 95 % interval {:.1}–{:.1} %); sim faults: {}.\n",
+            self.successes,
+            self.episodes,
+            100.0 * self.success_rate,
+            100.0 * self.success_interval.0,
+            100.0 * self.success_interval.1,
+            self.sim_faults
+        );
+        let _ = writeln!(
+            s,
+            "| object | part | robot | episodes | success | 95 % interval | seg IoU | seg acc@0.5 | sim faults | failures |"
+        );
+        let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|");
+        for o in &self.objects {
+            let failures = if o.failures.is_empty() {
+                "-".to_string()
+            } else {
+                o.failures
+                    .iter()
+                    .map(|(k, v)| format!("{k}: {v}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {}/{} ({:.1} %) | {:.1}–{:.1} % | {} | {} | {} | {} |",
+                o.object,
+                o.part,
+                o.robot,
+                o.episodes,
+                o.successes,
+                o.episodes,
+                100.0 * o.success_rate(),
+                100.0 * o.success_interval.0,
+                100.0 * o.success_interval.1,
+                o.mean_seg_iou
+                    .map_or("-".to_string(), |v| format!("{v:.3}")),
+                o.seg_accuracy
+                    .map_or("-".to_string(), |v| format!("{:.0} %", 100.0 * v)),
+                o.sim_faults,
+                failures
+            );
+        }
+        s
+    }
+
+    /// Writes `report.json` and `report.md` into `dir`.
+    pub fn write(&self, dir: &Path) -> Result<()> {
+        let write = |name: &str, text: String| {
+            let path = dir.join(name);
+            std::fs::write(&path, text).map_err(|source| Error::Write { path, source })
+        };
+        write(
+            "report.json",
+            serde_json::to_string_pretty(self).unwrap_or_default(),
+        )?;
+        write("report.md", self.markdown())
+    }
+
+    /// Reads a `report.json`.
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = crate::error::read_text(path)?;
+        serde_json::from_str(&text)
+            .map_err(|e| Error::invalid(path, "report", format!("a partgrasp report.json ({e})")))
+    }
+}
+
+/// Reads `episodes.jsonl`. A last line cut short (a run killed mid-write) is skipped; any other line
+/// that does not parse is an error naming its number.
+pub fn read_episodes(path: &Path) -> Result<Vec<EpisodeRecord>> {
+    let text = crate::error::read_text(path)?;
+    let lines: Vec<&str> = text.lines().collect();
+    let complete = text.ends_with('\n');
+    let mut records = Vec::new();
+    for (i, line) in lines.iter().enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        match serde_json::from_str::<EpisodeRecord>(line) {
+            Ok(r) => records.push(r),
+            Err(_) if i + 1 == lines.len() && !complete => {}
+            Err(e) => {
+                return Err(Error::invalid(
+                    path,
+                    format!("line {}", i + 1),
+                    format!("an episode record ({e})"),
+                ))
+            }
+        }
+    }
+    Ok(records)
+}

@@ -1,0 +1,162 @@
+//! Reports and regression comparisons: the statistics against textbook values, and `compare` on real
+//! runs (identical runs → no change, exit 0; a weakened sensor → the affected object flagged, exit 1).
+
+use partgrasp::report::compare::{compare, fisher_exact, holm, Thresholds};
+use partgrasp::report::{read_episodes, wilson_interval, Report};
+use std::process::Command;
+
+fn close(a: f64, b: f64, tol: f64) -> bool {
+    (a - b).abs() <= tol
+}
+
+#[test]
+fn wilson_interval_matches_textbook_values() {
+    let (lo, hi) = wilson_interval(0, 5);
+    assert!(close(lo, 0.0, 1e-9) && close(hi, 0.4345, 1e-4), "{lo} {hi}");
+    let (lo, hi) = wilson_interval(5, 5);
+    assert!(close(lo, 0.5655, 1e-4) && close(hi, 1.0, 1e-9), "{lo} {hi}");
+    let (lo, hi) = wilson_interval(9, 15);
+    assert!(
+        close(lo, 0.3575, 1e-3) && close(hi, 0.8018, 1e-3),
+        "{lo} {hi}"
+    );
+}
+
+#[test]
+fn fisher_exact_and_holm_match_textbook_values() {
+    // R: fisher.test(matrix(c(5,2,0,3),2))$p.value = 0.1667; c(1,11,9,3) → 0.002759; c(3,1,1,3) → 0.4857
+    assert!(close(fisher_exact(5, 0, 2, 3), 0.166_667, 1e-5));
+    assert!(close(fisher_exact(1, 9, 11, 3), 0.002_759, 1e-5));
+    assert!(close(fisher_exact(3, 1, 1, 3), 0.485_714, 1e-5));
+    assert!(close(fisher_exact(5, 0, 5, 0), 1.0, 1e-12));
+    // R: p.adjust(c(0.01, 0.04, 0.03), "holm") = 0.03 0.06 0.06
+    let h = holm(&[0.01, 0.04, 0.03]);
+    assert!(close(h[0], 0.03, 1e-12) && close(h[1], 0.06, 1e-12) && close(h[2], 0.06, 1e-12));
+}
+
+fn report_of(rows: &[(&str, usize, usize)]) -> Report {
+    let mut r: Report = serde_json::from_value(serde_json::json!({
+        "scenario": "t", "episodes": 0, "successes": 0, "success_rate": 0.0,
+        "success_interval": [0.0, 1.0], "sim_faults": 0, "mean_seg_iou": null,
+        "seg_accuracy": null, "headline": "", "objects": []
+    }))
+    .unwrap();
+    for (name, k, n) in rows {
+        r.objects.push(
+            serde_json::from_value(serde_json::json!({
+                "object": name, "part": "p", "robot": "r", "episodes": n, "successes": k,
+                "sim_faults": 0, "mean_seg_iou": null, "seg_accuracy": null,
+                "success_interval": [0.0, 1.0], "failures": {}
+            }))
+            .unwrap(),
+        );
+        r.episodes += n;
+        r.successes += k;
+    }
+    r
+}
+
+#[test]
+fn a_collapse_is_significant_after_holm_and_noise_is_not() {
+    let base = report_of(&[("a", 20, 20), ("b", 18, 20), ("c", 19, 20)]);
+    let cand = report_of(&[("a", 4, 20), ("b", 16, 20), ("c", 19, 20)]);
+    let c = compare(&base, &cand, Thresholds::default());
+    assert!(c.objects[0].regression.is_some(), "{c:#?}");
+    assert!(c.objects[0].p_adjusted < 0.05);
+    assert!(c.objects[1].regression.is_none(), "18/20 → 16/20 is noise");
+    assert!(c.objects[2].regression.is_none());
+    assert_eq!(
+        compare(&base, &base, Thresholds::default()).regressions(),
+        0
+    );
+    // A tolerance turns the small drop into a regression.
+    let strict = Thresholds {
+        max_drop: Some(0.05),
+        ..Default::default()
+    };
+    assert!(compare(&base, &cand, strict).objects[1]
+        .regression
+        .is_some());
+}
+
+#[test]
+fn episodes_file_with_a_cut_last_line_reads_the_finished_ones() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/one_episode.jsonl"),
+    )
+    .unwrap();
+    let path = dir.path().join("episodes.jsonl");
+    std::fs::write(&path, format!("{good}{}", &good[..good.len() / 2])).unwrap();
+    assert_eq!(read_episodes(&path).unwrap().len(), 1);
+    std::fs::write(&path, format!("{{broken\n{good}")).unwrap();
+    let err = read_episodes(&path).unwrap_err().to_string();
+    assert!(
+        err.contains("line 1") && err.contains("episodes.jsonl"),
+        "{err}"
+    );
+}
+
+fn partgrasp() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_partgrasp"));
+    c.current_dir(env!("CARGO_MANIFEST_DIR"));
+    c
+}
+
+fn run(dir: &std::path::Path, name: &str, sensor: &str) -> std::path::PathBuf {
+    let out = dir.join(name);
+    let status = partgrasp()
+        .args([
+            "run",
+            "scenarios/smoke.toml",
+            "--quiet",
+            "--only",
+            "pot_lid",
+            "--sensor",
+            sensor,
+        ])
+        .arg("--out")
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    assert!(out.join("report.json").is_file() && out.join("report.md").is_file());
+    out
+}
+
+#[test]
+fn compare_passes_identical_runs_and_flags_a_weakened_sensor() {
+    let dir = tempfile::tempdir().unwrap();
+    let a = run(dir.path(), "a", "ideal");
+    let b = run(dir.path(), "b", "ideal");
+    let weak = run(dir.path(), "weak", "analytic");
+    let same = partgrasp().arg("compare").arg(&a).arg(&b).output().unwrap();
+    assert!(
+        same.status.success(),
+        "{}",
+        String::from_utf8_lossy(&same.stdout)
+    );
+    assert!(String::from_utf8_lossy(&same.stdout).contains("no regression"));
+    // Ideal → D415 depth costs the pot lid 3 of 5 grasps: not significant on 5 episodes (Fisher p 0.17),
+    // a regression under a 30-point tolerance.
+    let junit = dir.path().join("junit.xml");
+    let worse = partgrasp()
+        .arg("compare")
+        .arg(a.join("report.json"))
+        .arg(&weak)
+        .args(["--max-drop", "0.3", "--junit"])
+        .arg(&junit)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&worse.stdout);
+    assert!(!worse.status.success(), "{stdout}");
+    assert!(
+        stdout.contains("pot_lid") && stdout.contains("max_drop"),
+        "{stdout}"
+    );
+    let xml = std::fs::read_to_string(&junit).unwrap();
+    assert!(xml.starts_with("<?xml"));
+    assert_eq!(xml.matches("<testcase ").count(), 2, "{xml}"); // pot lid + overall
+    assert_eq!(xml.matches("<failure ").count(), 2, "{xml}");
+    assert_eq!(xml.matches("<testsuite ").count(), 1);
+}
