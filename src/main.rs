@@ -29,7 +29,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Run every episode of a scenario and write runs/<scenario>/<timestamp>/episodes.jsonl.
-    Run(RunArgs),
+    Run(Box<RunArgs>),
     /// Run the sensor validation scenes (planes, bar before a wall) on both D415 models at 1280×720 and
     /// print predicted vs measured. Exits non-zero if any check fails.
     ValidateSensor {
@@ -110,8 +110,13 @@ enum Command {
 
 #[derive(clap::Args)]
 struct RunArgs {
-    /// Scenario TOML (e.g. scenarios/smoke.toml).
-    scenario: PathBuf,
+    /// Scenario TOML (e.g. scenarios/smoke.toml); not needed with --resume.
+    #[arg(required_unless_present = "resume")]
+    scenario: Option<PathBuf>,
+    /// Continue an interrupted run in this directory: its manifest names the scenario (whose hash must
+    /// still match) and the options it ran with; finished episodes are kept, the rest are run.
+    #[arg(long, conflicts_with_all = ["out", "only", "sensor", "captures"])]
+    resume: Option<PathBuf>,
     /// Parent folder of run directories.
     #[arg(long, default_value = "runs")]
     runs: PathBuf,
@@ -352,8 +357,16 @@ fn timestamp() -> String {
     )
 }
 
-fn write_manifest(dir: &Path, scenario: &Scenario, threads: usize, episodes: usize) -> Result<()> {
+fn write_manifest(
+    dir: &Path,
+    scenario: &Scenario,
+    threads: usize,
+    episodes: usize,
+    options: serde_json::Value,
+) -> Result<()> {
     let manifest = serde_json::json!({
+        "options": options,
+        "scenario_path_absolute": std::fs::canonicalize(&scenario.path).ok(),
         "scenario": scenario.name,
         "scenario_path": scenario.path,
         "scenario_hash": format!("{:016x}", scenario.file_hash),
@@ -371,12 +384,13 @@ fn write_manifest(dir: &Path, scenario: &Scenario, threads: usize, episodes: usi
 fn run(args: RunArgs) -> Result<()> {
     let RunArgs {
         scenario: scenario_path,
+        resume,
         runs,
         out,
         threads,
-        only,
-        sensor,
-        captures,
+        mut only,
+        mut sensor,
+        mut captures,
         quiet,
         json,
     } = args;
@@ -386,8 +400,48 @@ fn run(args: RunArgs) -> Result<()> {
             .build_global()
             .context("configuring worker threads")?;
     }
+    // A resumed run takes its scenario and options from its manifest.
+    let manifest = match &resume {
+        Some(dir) => {
+            let path = dir.join("manifest.json");
+            let text = std::fs::read_to_string(&path)
+                .with_context(|| format!("reading {}", path.display()))?;
+            let m: serde_json::Value = serde_json::from_str(&text)
+                .with_context(|| format!("{}: not a partgrasp manifest", path.display()))?;
+            only = m["options"]["only"].as_str().map(str::to_string);
+            sensor = m["options"]["sensor"]
+                .as_str()
+                .map(|s| <SensorArg as clap::ValueEnum>::from_str(s, false))
+                .transpose()
+                .map_err(|e| anyhow::anyhow!("{}: options.sensor: {e}", path.display()))?;
+            captures = m["options"]["captures"].as_bool().unwrap_or(false);
+            Some((path, m))
+        }
+        None => None,
+    };
+    let scenario_path = match (&manifest, scenario_path) {
+        (Some((path, m)), _) => PathBuf::from(
+            m["scenario_path"]
+                .as_str()
+                .with_context(|| format!("{}: no scenario_path", path.display()))?,
+        ),
+        (None, Some(p)) => p,
+        (None, None) => anyhow::bail!("name a scenario, or --resume a run directory"),
+    };
     let mut scenario = Scenario::load(&scenario_path)
         .with_context(|| format!("loading scenario {}", scenario_path.display()))?;
+    if let Some((path, m)) = &manifest {
+        let now = format!("{:016x}", scenario.file_hash);
+        if m["scenario_hash"].as_str() != Some(now.as_str()) {
+            anyhow::bail!(
+                "{}: the scenario {} changed since the run started (hash {} then, {now} now); \
+                 resuming would mix two experiments",
+                path.display(),
+                scenario_path.display(),
+                m["scenario_hash"]
+            );
+        }
+    }
     if let Some(sensor) = sensor {
         scenario.set_sensor(sensor.into());
     }
@@ -396,20 +450,31 @@ fn run(args: RunArgs) -> Result<()> {
             .specs
             .retain(|s| s.episode_id.contains(filter.as_str()));
     }
-    let dir = out.unwrap_or_else(|| runs.join(&scenario.name).join(timestamp()));
+    let dir = match &resume {
+        Some(dir) => dir.clone(),
+        None => out.unwrap_or_else(|| runs.join(&scenario.name).join(timestamp())),
+    };
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-    if dir.join("episodes.jsonl").exists() {
-        anyhow::bail!(
-            "{} already holds a run (episodes.jsonl); choose a new --out",
-            dir.display()
-        );
+    if resume.is_none() {
+        if dir.join("episodes.jsonl").exists() {
+            anyhow::bail!(
+                "{} already holds a run (episodes.jsonl); choose a new --out, or --resume it",
+                dir.display()
+            );
+        }
+        let options = serde_json::json!({
+            "only": only,
+            "sensor": sensor.and_then(|s| clap::ValueEnum::to_possible_value(&s).map(|v| v.get_name().to_string())),
+            "captures": captures,
+        });
+        write_manifest(
+            &dir,
+            &scenario,
+            rayon::current_num_threads(),
+            scenario.specs.len(),
+            options,
+        )?;
     }
-    write_manifest(
-        &dir,
-        &scenario,
-        rayon::current_num_threads(),
-        scenario.specs.len(),
-    )?;
     if captures {
         scenario.settings.capture_dir = Some(dir.join("captures"));
     }
@@ -425,7 +490,7 @@ fn run(args: RunArgs) -> Result<()> {
         )
         .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    let records = scenario.run(&episodes, |r| {
+    let on_done = |r: &partgrasp::episode::EpisodeRecord| {
         bar.set_message(format!(
             "{} {}",
             r.episode_id,
@@ -436,7 +501,12 @@ fn run(args: RunArgs) -> Result<()> {
             }
         ));
         bar.inc(1);
-    })?;
+    };
+    let records = if resume.is_some() {
+        scenario.resume(&episodes, on_done)?
+    } else {
+        scenario.run(&episodes, on_done)?
+    };
     bar.finish_and_clear();
     report::Report::new(&records).write(&dir)?;
     if json {
@@ -455,7 +525,7 @@ fn run(args: RunArgs) -> Result<()> {
 fn main() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
-        Command::Run(args) => run(args),
+        Command::Run(args) => run(*args),
         Command::ValidateSensor { seed, json } => validate_sensor(seed, json),
         Command::Report { run } => report_run(&run),
         Command::Compare {

@@ -267,13 +267,57 @@ impl Scenario {
                 path: episodes.to_path_buf(),
                 source,
             })?;
+        self.run_into(file, episodes, &BTreeMap::new(), on_done)
+    }
+
+    /// Continues an interrupted run: keeps the finished records in `episodes` (a last line cut short by a
+    /// kill is dropped from the file), runs only the episodes not among them, appending. Returns every
+    /// record in scenario order, the earlier ones as they were written.
+    pub fn resume(
+        &self,
+        episodes: &Path,
+        on_done: impl Fn(&EpisodeRecord) + Sync,
+    ) -> Result<Vec<EpisodeRecord>> {
+        let finished: BTreeMap<String, EpisodeRecord> = crate::report::read_episodes(episodes)?
+            .into_iter()
+            .map(|r| (r.episode_id.clone(), r))
+            .collect();
+        let text = crate::error::read_text(episodes)?;
+        let complete = text.rfind('\n').map_or(0, |i| i + 1);
+        let write_err = |source| Error::Write {
+            path: episodes.to_path_buf(),
+            source,
+        };
+        if complete != text.len() {
+            std::fs::write(episodes, &text[..complete]).map_err(write_err)?;
+        }
+        let file = std::fs::OpenOptions::new()
+            .append(true)
+            .open(episodes)
+            .map_err(write_err)?;
+        self.run_into(file, episodes, &finished, on_done)
+    }
+
+    fn run_into(
+        &self,
+        file: std::fs::File,
+        episodes: &Path,
+        finished: &BTreeMap<String, EpisodeRecord>,
+        on_done: impl Fn(&EpisodeRecord) + Sync,
+    ) -> Result<Vec<EpisodeRecord>> {
         let writer = Mutex::new(std::io::BufWriter::new(file));
         let records: Vec<Result<EpisodeRecord>> = self
             .specs
             .par_iter()
             .map(|spec| {
+                if let Some(done) = finished.get(&spec.episode_id) {
+                    return Ok(done.clone());
+                }
                 let rec = self.run_one(spec);
-                let line = serde_json::to_string(&rec).expect("records serialize");
+                let line = serde_json::to_string(&rec).map_err(|e| Error::Write {
+                    path: episodes.to_path_buf(),
+                    source: std::io::Error::other(e),
+                })?;
                 let mut w = writer.lock().unwrap_or_else(|p| p.into_inner());
                 writeln!(w, "{line}")
                     .and_then(|_| w.flush())

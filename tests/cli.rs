@@ -204,3 +204,112 @@ fn run_with_captures_writes_each_episodes_view() {
     let record: serde_json::Value = serde_json::from_str(line.trim()).unwrap();
     assert_eq!(record["sensor"], "ideal");
 }
+
+/// A run killed with SIGKILL loses no finished episode, and `--resume` completes it: the same records as
+/// an uninterrupted run (apart from wall-clock timings and line order, which follows completion).
+#[test]
+fn a_killed_run_resumes_to_the_same_episodes() {
+    let dir = tempfile::tempdir().unwrap();
+    let args = |out: &std::path::Path| {
+        let mut c = partgrasp();
+        c.args([
+            "run",
+            "scenarios/smoke.toml",
+            "--quiet",
+            "--only",
+            "hammer",
+            "--sensor",
+            "ideal",
+            "--out",
+        ])
+        .arg(out);
+        c
+    };
+    let whole = dir.path().join("whole");
+    assert!(args(&whole).status().unwrap().success());
+
+    let killed = dir.path().join("killed");
+    let mut child = args(&killed).spawn().unwrap();
+    let episodes = killed.join("episodes.jsonl");
+    let start = std::time::Instant::now();
+    loop {
+        let lines = std::fs::read_to_string(&episodes).map_or(0, |t| t.lines().count());
+        if lines >= 2 || start.elapsed().as_secs() > 120 {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.kill().unwrap(); // SIGKILL on Unix
+    child.wait().unwrap();
+    let before = std::fs::read_to_string(&episodes).unwrap();
+    let kept = before.lines().filter(|l| l.ends_with('}')).count();
+    assert!((2..5).contains(&kept), "killed after {kept} episodes");
+
+    let status = partgrasp()
+        .args(["run", "--quiet", "--resume"])
+        .arg(&killed)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let after = std::fs::read_to_string(&episodes).unwrap();
+    assert!(
+        after.starts_with(before.trim_end_matches(|c| c != '\n')),
+        "finished lines kept as written"
+    );
+
+    let normalized = |text: &str| {
+        let mut rows: Vec<serde_json::Value> = text
+            .lines()
+            .map(|l| {
+                let mut v: serde_json::Value = serde_json::from_str(l).unwrap();
+                let obj = v.as_object_mut().unwrap();
+                obj.retain(|k, _| !k.ends_with("_ms"));
+                v
+            })
+            .collect();
+        rows.sort_by_key(|v| v["episode_id"].as_str().unwrap().to_string());
+        rows
+    };
+    let whole_rows = normalized(&std::fs::read_to_string(whole.join("episodes.jsonl")).unwrap());
+    assert_eq!(whole_rows.len(), 5);
+    assert_eq!(normalized(&after), whole_rows);
+    assert!(killed.join("report.json").is_file());
+}
+
+#[test]
+fn resume_refuses_a_changed_scenario() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = dir.path().join("s.toml");
+    let text = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/smoke.toml"),
+    )
+    .unwrap()
+    .replace(
+        "../scenes",
+        &format!("{}/scenes", env!("CARGO_MANIFEST_DIR")),
+    )
+    .replace("placements = 5", "placements = 1");
+    let text = format!(
+        "layout = \"{0}/scenes/tabletop.toml\"\nobjects_dir = \"{0}/scenes/objects\"\nrobots_dir = \"{0}/robots\"\n{text}",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    std::fs::write(&scenario, &text).unwrap();
+    let out = dir.path().join("run");
+    let ok = partgrasp()
+        .args(["run", "--quiet", "--only", "pot_lid"])
+        .arg(&scenario)
+        .arg("--out")
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(ok.success());
+    std::fs::write(&scenario, text.replace("seed = 20261214", "seed = 7")).unwrap();
+    let resumed = partgrasp()
+        .args(["run", "--resume"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(!resumed.status.success());
+    let err = String::from_utf8_lossy(&resumed.stderr);
+    assert!(err.contains("changed since the run started"), "{err}");
+}
