@@ -213,13 +213,22 @@ fn validate_physics(
     Ok(())
 }
 
+/// The `[thresholds]` the run's scenario declared, from its manifest (none if it has no manifest).
+fn manifest_thresholds(run: &Path) -> partgrasp::scenario::ScenarioThresholds {
+    std::fs::read_to_string(run.join("manifest.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|m| serde_json::from_value(m["thresholds"].clone()).ok())
+        .unwrap_or_default()
+}
+
 /// A run directory's report (rebuilt from its episodes), or a report.json as written.
 fn load_report(path: &Path) -> Result<report::Report> {
     if path.is_dir() {
         let episodes = path.join("episodes.jsonl");
         let records = report::read_episodes(&episodes)
             .with_context(|| format!("reading {}", episodes.display()))?;
-        Ok(report::Report::new(&records))
+        Ok(report::Report::new(&records).with_thresholds(manifest_thresholds(path)))
     } else {
         report::Report::load(path).with_context(|| format!("reading {}", path.display()))
     }
@@ -229,7 +238,9 @@ fn report_run(run: &Path) -> Result<()> {
     let episodes = run.join("episodes.jsonl");
     let records = report::read_episodes(&episodes)
         .with_context(|| format!("reading {}", episodes.display()))?;
-    report::Report::new(&records).write(run)?;
+    report::Report::new(&records)
+        .with_thresholds(manifest_thresholds(run))
+        .write(run)?;
     print!("{}", report::table(&records));
     println!(
         "reports: {}, {}",
@@ -249,7 +260,7 @@ fn compare_runs(
 ) -> Result<()> {
     let base = load_report(baseline)?;
     let cand = load_report(candidate)?;
-    let comparison = compare::compare(&base, &cand, thresholds);
+    let comparison = compare::compare(&base, &cand, thresholds.or_scenario(&cand.thresholds));
     let summary = comparison.markdown();
     if let Some(path) = junit {
         std::fs::write(
@@ -371,6 +382,7 @@ fn write_manifest(
         "scenario_path": scenario.path,
         "scenario_hash": format!("{:016x}", scenario.file_hash),
         "seed": scenario.seed,
+        "thresholds": scenario.thresholds,
         "partgrasp_version": env!("CARGO_PKG_VERSION"),
         "threads": threads,
         "episodes": episodes,
@@ -508,7 +520,9 @@ fn run(args: RunArgs) -> Result<()> {
         scenario.run(&episodes, on_done)?
     };
     bar.finish_and_clear();
-    report::Report::new(&records).write(&dir)?;
+    report::Report::new(&records)
+        .with_thresholds(scenario.thresholds)
+        .write(&dir)?;
     if json {
         println!(
             "{}",

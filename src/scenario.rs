@@ -69,6 +69,18 @@ struct ScenarioFile {
     objects: Vec<ObjectEntry>,
     #[serde(default)]
     settings: EpisodeSettings,
+    #[serde(default)]
+    thresholds: ScenarioThresholds,
+}
+
+/// `[thresholds]`: what `partgrasp compare` holds a candidate run of this scenario to, besides
+/// significance: a success rate of at least `min_success`, and no object × robot dropping more than
+/// `max_drop` (both fractions, 0–1).
+#[derive(Debug, Clone, Copy, Default, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioThresholds {
+    pub min_success: Option<f64>,
+    pub max_drop: Option<f64>,
 }
 
 /// A loaded, validated scenario with its assets.
@@ -84,6 +96,7 @@ pub struct Scenario {
     pub specs: Vec<EpisodeSpec>,
     /// xxh3 of the scenario file's bytes.
     pub file_hash: u64,
+    pub thresholds: ScenarioThresholds,
 }
 
 /// Stable 64-bit seed from a tuple of fields (xxh3 of their bytes, `\0`-separated).
@@ -126,6 +139,14 @@ impl Scenario {
                 "objects",
                 "at least one [[objects]] entry",
             ));
+        }
+        for (field, v) in [
+            ("thresholds.min_success", file.thresholds.min_success),
+            ("thresholds.max_drop", file.thresholds.max_drop),
+        ] {
+            if v.is_some_and(|v| !(0.0..=1.0).contains(&v)) {
+                return Err(Error::invalid(path, field, "a fraction between 0 and 1"));
+            }
         }
         file.settings
             .sensor
@@ -230,6 +251,7 @@ impl Scenario {
             settings: file.settings,
             specs,
             file_hash: xxh3_64(text.as_bytes()),
+            thresholds: file.thresholds,
         })
     }
 

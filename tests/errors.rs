@@ -358,3 +358,15 @@ fn sensor_settings_out_of_range_name_the_field() {
     let (msg, _) = scenario_error(dir.path(), &text);
     assert!(msg.contains("edge_widht"), "{msg}");
 }
+
+#[test]
+fn scenario_threshold_outside_zero_to_one_names_it() {
+    let dir = tempfile::tempdir().unwrap();
+    assets(dir.path());
+    let text = format!("{GOOD_SCENARIO}\n[thresholds]\nmax_drop = 20\n");
+    let (_, err) = scenario_error(dir.path(), &text);
+    assert!(
+        matches!(&err, Error::InvalidField { field, .. } if field == "thresholds.max_drop"),
+        "{err:?}"
+    );
+}

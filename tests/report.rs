@@ -160,3 +160,29 @@ fn compare_passes_identical_runs_and_flags_a_weakened_sensor() {
     assert_eq!(xml.matches("<failure ").count(), 2, "{xml}");
     assert_eq!(xml.matches("<testsuite ").count(), 1);
 }
+
+#[test]
+fn scenario_thresholds_apply_unless_the_command_line_overrides_them() {
+    let scenario = partgrasp::scenario::ScenarioThresholds {
+        min_success: Some(0.9),
+        max_drop: Some(0.1),
+    };
+    let t = Thresholds::default().or_scenario(&scenario);
+    assert_eq!((t.max_drop, t.min_success), (Some(0.1), Some(0.9)));
+    let cli = Thresholds {
+        max_drop: Some(0.5),
+        ..Default::default()
+    };
+    assert_eq!(cli.or_scenario(&scenario).max_drop, Some(0.5));
+    let base = report_of(&[("a", 10, 10)]);
+    let cand = report_of(&[("a", 8, 10)]).with_thresholds(scenario);
+    let c = compare(
+        &base,
+        &cand,
+        Thresholds::default().or_scenario(&cand.thresholds),
+    );
+    assert!(
+        c.objects[0].regression.is_some(),
+        "a 20-point drop beyond max_drop 0.1"
+    );
+}

@@ -24,6 +24,17 @@ pub struct Thresholds {
     pub min_success: Option<f64>,
 }
 
+impl Thresholds {
+    /// Command-line values where given, else the candidate scenario's `[thresholds]`.
+    pub fn or_scenario(self, scenario: &crate::scenario::ScenarioThresholds) -> Self {
+        Thresholds {
+            alpha: self.alpha,
+            max_drop: self.max_drop.or(scenario.max_drop),
+            min_success: self.min_success.or(scenario.min_success),
+        }
+    }
+}
+
 impl Default for Thresholds {
     fn default() -> Self {
         Thresholds {

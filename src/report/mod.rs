@@ -167,6 +167,9 @@ pub struct Report {
     /// The overall numbers as the paper states them.
     pub headline: String,
     pub objects: Vec<ObjectSummary>,
+    /// The scenario's `[thresholds]`, which `compare` applies to this run as a candidate.
+    #[serde(default)]
+    pub thresholds: crate::scenario::ScenarioThresholds,
 }
 
 impl Report {
@@ -196,7 +199,14 @@ impl Report {
                 100.0 * PAPER_GRASP_SUCCESS
             ),
             objects: summarize(records),
+            thresholds: Default::default(),
         }
+    }
+
+    /// The same report, holding the scenario's thresholds.
+    pub fn with_thresholds(mut self, thresholds: crate::scenario::ScenarioThresholds) -> Self {
+        self.thresholds = thresholds;
+        self
     }
 
     /// The report as Markdown (a table per object × robot, then the headline).
