@@ -58,6 +58,14 @@ enum Command {
     },
     /// Run the physics validation scenes (closed-form predictions vs what the engine does) and print
     /// the predicted/measured table. Exits non-zero if any check fails.
+    /// Re-run one finished episode of a run from its manifest and check that it reproduces the
+    /// recorded result bit for bit (timings aside). Fails if any input file changed since the run.
+    Replay {
+        /// Run directory.
+        run: PathBuf,
+        /// The episode's id (as in episodes.jsonl).
+        episode: String,
+    },
     /// Rewrite a run's report.json and report.md from its episodes.jsonl, and print the table.
     Report {
         /// Run directory (holding episodes.jsonl).
@@ -211,6 +219,114 @@ fn validate_physics(
         anyhow::bail!("{failed} physics validation checks failed");
     }
     Ok(())
+}
+
+/// The command-line options a run was started with (kept in its manifest for resume and replay).
+struct RunOptions {
+    only: Option<String>,
+    sensor: Option<SensorArg>,
+    captures: bool,
+}
+
+/// The scenario of the run in `dir`, loaded from the path its manifest names; an error if the scenario
+/// file or any input (layout, objects, robot files) changed since the run started.
+fn scenario_from_manifest(dir: &Path) -> Result<(Scenario, RunOptions)> {
+    let path = dir.join("manifest.json");
+    let text =
+        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    let m: serde_json::Value = serde_json::from_str(&text)
+        .with_context(|| format!("{}: not a partgrasp manifest", path.display()))?;
+    let options = RunOptions {
+        only: m["options"]["only"].as_str().map(str::to_string),
+        sensor: m["options"]["sensor"]
+            .as_str()
+            .map(|s| <SensorArg as clap::ValueEnum>::from_str(s, false))
+            .transpose()
+            .map_err(|e| anyhow::anyhow!("{}: options.sensor: {e}", path.display()))?,
+        captures: m["options"]["captures"].as_bool().unwrap_or(false),
+    };
+    let given = PathBuf::from(
+        m["scenario_path"]
+            .as_str()
+            .with_context(|| format!("{}: no scenario_path", path.display()))?,
+    );
+    // As given when the run started (relative to that working directory), else absolute.
+    let scenario_path = match m["scenario_path_absolute"].as_str() {
+        Some(abs) if !given.exists() => PathBuf::from(abs),
+        _ => given,
+    };
+    let scenario = Scenario::load(&scenario_path)
+        .with_context(|| format!("loading scenario {}", scenario_path.display()))?;
+    let now = format!("{:016x}", scenario.file_hash);
+    if m["scenario_hash"].as_str() != Some(now.as_str()) {
+        anyhow::bail!(
+            "{}: the scenario {} changed since the run started (hash {} then, {now} now); \
+             resuming or replaying would mix two experiments",
+            path.display(),
+            scenario_path.display(),
+            m["scenario_hash"]
+        );
+    }
+    if let Some(then) = m["asset_hashes"].as_object() {
+        let current = scenario.asset_hashes()?;
+        let changed: Vec<String> = then
+            .iter()
+            .filter(|(file, hash)| current.get(*file).map(String::as_str) != hash.as_str())
+            .map(|(file, _)| file.clone())
+            .collect();
+        if !changed.is_empty() {
+            anyhow::bail!(
+                "{}: inputs changed since the run started: {}",
+                path.display(),
+                changed.join(", ")
+            );
+        }
+    }
+    Ok((scenario, options))
+}
+
+/// Re-runs one finished episode from its run's manifest and checks it reproduces the recorded result.
+fn replay(run: &Path, episode: &str) -> Result<()> {
+    let (mut scenario, options) = scenario_from_manifest(run)?;
+    if let Some(sensor) = options.sensor {
+        scenario.set_sensor(sensor.into());
+    }
+    let spec = scenario
+        .specs
+        .iter()
+        .find(|s| s.episode_id == episode)
+        .with_context(|| format!("{} has no episode {episode:?}", scenario.path.display()))?;
+    let episodes = run.join("episodes.jsonl");
+    let recorded = report::read_episodes(&episodes)
+        .with_context(|| format!("reading {}", episodes.display()))?
+        .into_iter()
+        .find(|r| r.episode_id == episode)
+        .with_context(|| format!("{episode} did not finish in {}", run.display()))?;
+    let again = scenario.run_one(spec);
+    let strip = |r: &partgrasp::episode::EpisodeRecord| -> Result<serde_json::Value> {
+        let mut v = serde_json::to_value(r)?;
+        if let Some(o) = v.as_object_mut() {
+            o.retain(|k, _| !k.ends_with("_ms"));
+        }
+        Ok(v)
+    };
+    let (then, now) = (strip(&recorded)?, strip(&again)?);
+    if then == now {
+        println!(
+            "{episode}: reproduced ({}, {})",
+            if again.success { "success" } else { "failure" },
+            again.failure.map_or("-", |f| f.as_str())
+        );
+        return Ok(());
+    }
+    let differing: Vec<String> = then
+        .as_object()
+        .into_iter()
+        .flatten()
+        .filter(|(k, v)| now.get(k.as_str()) != Some(v))
+        .map(|(k, v)| format!("{k}: recorded {v}, replayed {}", now[k.as_str()]))
+        .collect();
+    anyhow::bail!("{episode} did not reproduce:\n  {}", differing.join("\n  "))
 }
 
 /// The `[thresholds]` the run's scenario declared, from its manifest (none if it has no manifest).
@@ -383,6 +499,7 @@ fn write_manifest(
         "scenario_hash": format!("{:016x}", scenario.file_hash),
         "seed": scenario.seed,
         "thresholds": scenario.thresholds,
+        "asset_hashes": scenario.asset_hashes()?,
         "partgrasp_version": env!("CARGO_PKG_VERSION"),
         "threads": threads,
         "episodes": episodes,
@@ -413,47 +530,17 @@ fn run(args: RunArgs) -> Result<()> {
             .context("configuring worker threads")?;
     }
     // A resumed run takes its scenario and options from its manifest.
-    let manifest = match &resume {
+    let mut scenario = match &resume {
         Some(dir) => {
-            let path = dir.join("manifest.json");
-            let text = std::fs::read_to_string(&path)
-                .with_context(|| format!("reading {}", path.display()))?;
-            let m: serde_json::Value = serde_json::from_str(&text)
-                .with_context(|| format!("{}: not a partgrasp manifest", path.display()))?;
-            only = m["options"]["only"].as_str().map(str::to_string);
-            sensor = m["options"]["sensor"]
-                .as_str()
-                .map(|s| <SensorArg as clap::ValueEnum>::from_str(s, false))
-                .transpose()
-                .map_err(|e| anyhow::anyhow!("{}: options.sensor: {e}", path.display()))?;
-            captures = m["options"]["captures"].as_bool().unwrap_or(false);
-            Some((path, m))
+            let (scenario, options) = scenario_from_manifest(dir)?;
+            (only, sensor, captures) = (options.only, options.sensor, options.captures);
+            scenario
         }
-        None => None,
-    };
-    let scenario_path = match (&manifest, scenario_path) {
-        (Some((path, m)), _) => PathBuf::from(
-            m["scenario_path"]
-                .as_str()
-                .with_context(|| format!("{}: no scenario_path", path.display()))?,
-        ),
-        (None, Some(p)) => p,
-        (None, None) => anyhow::bail!("name a scenario, or --resume a run directory"),
-    };
-    let mut scenario = Scenario::load(&scenario_path)
-        .with_context(|| format!("loading scenario {}", scenario_path.display()))?;
-    if let Some((path, m)) = &manifest {
-        let now = format!("{:016x}", scenario.file_hash);
-        if m["scenario_hash"].as_str() != Some(now.as_str()) {
-            anyhow::bail!(
-                "{}: the scenario {} changed since the run started (hash {} then, {now} now); \
-                 resuming would mix two experiments",
-                path.display(),
-                scenario_path.display(),
-                m["scenario_hash"]
-            );
+        None => {
+            let path = scenario_path.context("name a scenario, or --resume a run directory")?;
+            Scenario::load(&path).with_context(|| format!("loading scenario {}", path.display()))?
         }
-    }
+    };
     if let Some(sensor) = sensor {
         scenario.set_sensor(sensor.into());
     }
@@ -542,6 +629,7 @@ fn main() -> Result<()> {
         Command::Run(args) => run(*args),
         Command::ValidateSensor { seed, json } => validate_sensor(seed, json),
         Command::Report { run } => report_run(&run),
+        Command::Replay { run, episode } => replay(&run, &episode),
         Command::Compare {
             baseline,
             candidate,

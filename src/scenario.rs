@@ -255,6 +255,37 @@ impl Scenario {
         })
     }
 
+    /// xxh3 of every input file the episodes depend on: the scenario, the layout, each object file and
+    /// every file in each robot's folder (URDF, robot.toml). A run's manifest records them, so a replay can
+    /// tell when an input changed.
+    pub fn asset_hashes(&self) -> Result<BTreeMap<String, String>> {
+        let mut files: Vec<PathBuf> = vec![self.path.clone(), self.layout.source.clone()];
+        files.extend(self.objects.values().map(|o| o.source.clone()));
+        for rig in self.rigs.values() {
+            let dir = &rig.robot.dir;
+            let entries = std::fs::read_dir(dir).map_err(|source| Error::Io {
+                path: dir.clone(),
+                source,
+            })?;
+            let mut in_dir: Vec<PathBuf> = entries
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.is_file())
+                .collect();
+            in_dir.sort();
+            files.extend(in_dir);
+        }
+        files
+            .into_iter()
+            .map(|f| {
+                let bytes = std::fs::read(&f).map_err(|source| Error::Io {
+                    path: f.clone(),
+                    source,
+                })?;
+                Ok((f.display().to_string(), format!("{:016x}", xxh3_64(&bytes))))
+            })
+            .collect()
+    }
+
     /// Runs every episode with depth model `sensor` instead of the file's (ablations).
     pub fn set_sensor(&mut self, sensor: SensorKind) {
         for spec in &mut self.specs {

@@ -313,3 +313,64 @@ fn resume_refuses_a_changed_scenario() {
     let err = String::from_utf8_lossy(&resumed.stderr);
     assert!(err.contains("changed since the run started"), "{err}");
 }
+
+/// `replay` re-runs one finished episode from the manifest and reproduces it; it refuses when an input
+/// (here the object file) changed since the run.
+#[test]
+fn replay_reproduces_an_episode_and_refuses_changed_inputs() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    for sub in ["scenes/objects", "robots/franka_panda", "scenarios"] {
+        std::fs::create_dir_all(dir.path().join(sub)).unwrap();
+    }
+    for file in [
+        "scenes/tabletop.toml",
+        "scenes/objects/hammer.toml",
+        "scenes/objects/mug.toml",
+        "scenes/objects/pot_lid.toml",
+        "robots/franka_panda/panda.urdf",
+        "robots/franka_panda/robot.toml",
+        "scenarios/smoke.toml",
+    ] {
+        std::fs::copy(root.join(file), dir.path().join(file)).unwrap();
+    }
+    let id = "hammer-handle-franka_panda-part_of_object-p1";
+    let out = dir.path().join("run");
+    let ok = partgrasp()
+        .args(["run", "--quiet", "--only", id])
+        .arg(dir.path().join("scenarios/smoke.toml"))
+        .arg("--out")
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(ok.success());
+    let replay = partgrasp()
+        .arg("replay")
+        .arg(&out)
+        .arg(id)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&replay.stdout);
+    assert!(
+        replay.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&replay.stderr)
+    );
+    assert!(stdout.contains("reproduced"), "{stdout}");
+
+    let object = dir.path().join("scenes/objects/hammer.toml");
+    let text = std::fs::read_to_string(&object).unwrap();
+    std::fs::write(&object, format!("{text}\n# edited\n")).unwrap();
+    let replay = partgrasp()
+        .arg("replay")
+        .arg(&out)
+        .arg(id)
+        .output()
+        .unwrap();
+    assert!(!replay.status.success());
+    let err = String::from_utf8_lossy(&replay.stderr);
+    assert!(
+        err.contains("inputs changed") && err.contains("hammer.toml"),
+        "{err}"
+    );
+}

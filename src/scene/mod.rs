@@ -349,6 +349,8 @@ pub struct Layout {
     pub table: TableSpec,
     pub world_from_robot_base: Iso,
     pub workspace: WorkspaceSpec,
+    /// The file it was loaded from.
+    pub source: PathBuf,
 }
 
 impl Layout {
@@ -366,6 +368,7 @@ impl Layout {
             table: f.table,
             world_from_robot_base: f.robot_base.to_iso(),
             workspace: f.workspace,
+            source: path.to_path_buf(),
         })
     }
 
