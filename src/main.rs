@@ -356,12 +356,13 @@ fn report_run(run: &Path) -> Result<()> {
         .with_context(|| format!("reading {}", episodes.display()))?;
     report::Report::new(&records)
         .with_thresholds(manifest_thresholds(run))
-        .write(run)?;
+        .write(run, &records)?;
     print!("{}", report::table(&records));
     println!(
-        "reports: {}, {}",
+        "reports: {}, {}, {}",
         run.join("report.json").display(),
-        run.join("report.md").display()
+        run.join("report.md").display(),
+        run.join("report.html").display()
     );
     Ok(())
 }
@@ -609,7 +610,7 @@ fn run(args: RunArgs) -> Result<()> {
     bar.finish_and_clear();
     report::Report::new(&records)
         .with_thresholds(scenario.thresholds)
-        .write(&dir)?;
+        .write(&dir, &records)?;
     if json {
         println!(
             "{}",

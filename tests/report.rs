@@ -186,3 +186,95 @@ fn scenario_thresholds_apply_unless_the_command_line_overrides_them() {
         "a 20-point drop beyond max_drop 0.1"
     );
 }
+
+fn smoke_run(dir: &std::path::Path) -> std::path::PathBuf {
+    let out = dir.join("run");
+    let status = partgrasp()
+        .args([
+            "run",
+            "scenarios/smoke.toml",
+            "--quiet",
+            "--only",
+            "p0",
+            "--out",
+        ])
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    out
+}
+
+/// report.html is one self-contained page: the table and the three plots inline, nothing fetched.
+#[test]
+fn report_html_is_self_contained() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = smoke_run(dir.path());
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.starts_with("<!DOCTYPE html>") && html.trim_end().ends_with("</html>"));
+    assert_eq!(html.matches("<svg ").count(), 3);
+    assert!(html.contains("part segmentation accuracy") && html.contains("(paper: 85.0 %)"));
+    for object in ["hammer", "mug", "pot_lid"] {
+        assert!(html.contains(object), "{object} missing");
+    }
+    // No script, stylesheet or image is loaded from anywhere (the SVG namespace is a name, not a fetch).
+    let without_ns = html.replace("xmlns=\"http://www.w3.org/2000/svg\"", "");
+    assert!(
+        !without_ns.contains("http"),
+        "the page references the network"
+    );
+    assert!(!html.contains("<script") && !html.contains("<link"));
+}
+
+/// Renders report.html in headless Chromium (Debian's `chromium`; `.ci/run` installs it and runs this
+/// test) and saves a screenshot; set PARTGRASP_SCREENSHOT to keep it somewhere.
+#[test]
+#[ignore = "needs chromium; .ci/run installs it and runs this"]
+fn report_html_renders_in_headless_chromium() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = smoke_run(dir.path());
+    let page = out.join("report.html");
+    let shot = std::env::var_os("PARTGRASP_SCREENSHOT")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| dir.path().join("report.png"));
+    let chromium = ["chromium", "chromium-browser"]
+        .into_iter()
+        .find(|c| Command::new(c).arg("--version").output().is_ok())
+        .expect("chromium is not installed (apt-get install chromium)");
+    let url = format!("file://{}", page.display());
+    let headless = [
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--hide-scrollbars",
+    ];
+    let dom = Command::new(chromium)
+        .args(headless)
+        .args(["--dump-dom", &url])
+        .output()
+        .unwrap();
+    assert!(
+        dom.status.success(),
+        "{}",
+        String::from_utf8_lossy(&dom.stderr)
+    );
+    let dom = String::from_utf8_lossy(&dom.stdout);
+    assert!(
+        dom.contains("<svg") && dom.contains("partgrasp report"),
+        "{dom}"
+    );
+    let status = Command::new(chromium)
+        .args(headless)
+        .arg(format!("--screenshot={}", shot.display()))
+        .args(["--window-size=1100,1300", &url])
+        .output()
+        .unwrap();
+    assert!(
+        status.status.success(),
+        "{}",
+        String::from_utf8_lossy(&status.stderr)
+    );
+    let png = std::fs::read(&shot).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+    assert!(png.len() > 10_000, "a blank page would be tiny");
+}

@@ -12,6 +12,7 @@ use crate::episode::EpisodeRecord;
 use crate::error::{Error, Result};
 
 pub mod compare;
+pub mod html;
 
 /// The UniPart paper's real-robot numbers (`facts.md`): part-segmentation accuracy and grasp success.
 pub const PAPER_SEGMENTATION_ACCURACY: f64 = 0.905;
@@ -262,8 +263,9 @@ impl Report {
         s
     }
 
-    /// Writes `report.json` and `report.md` into `dir`.
-    pub fn write(&self, dir: &Path) -> Result<()> {
+    /// Writes `report.json`, `report.md` and `report.html` (from `records`, the run's episodes) into
+    /// `dir`.
+    pub fn write(&self, dir: &Path, records: &[EpisodeRecord]) -> Result<()> {
         let write = |name: &str, text: String| {
             let path = dir.join(name);
             std::fs::write(&path, text).map_err(|source| Error::Write { path, source })
@@ -272,7 +274,8 @@ impl Report {
             "report.json",
             serde_json::to_string_pretty(self).unwrap_or_default(),
         )?;
-        write("report.md", self.markdown())
+        write("report.md", self.markdown())?;
+        write("report.html", html::page(self, records))
     }
 
     /// Reads a `report.json`.

@@ -1,0 +1,266 @@
+//! `report.html`: one self-contained page (inline CSS and SVG, no scripts, no network) with the per-object
+//! table, success bars with their Wilson intervals, failure reasons stacked per object, and segmentation
+//! IoU against grasp outcome per episode. Written by hand: the page is small and a templating or
+//! plotting crate would pull in more than it saves.
+
+use std::fmt::Write;
+
+use super::Report;
+use crate::episode::EpisodeRecord;
+
+fn esc(t: &str) -> String {
+    t.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+/// A colour per failure reason (fixed, so pages compare at a glance).
+fn colour(reason: &str) -> &'static str {
+    match reason {
+        "no_part_points" => "#8c564b",
+        "segmenter_fault" => "#e377c2",
+        "no_grasp" => "#ff7f0e",
+        "unreachable" => "#9467bd",
+        "collision" => "#d62728",
+        "slipped" => "#1f77b4",
+        "wrong_part" => "#bcbd22",
+        "sim_fault" => "#7f7f7f",
+        _ => "#17becf",
+    }
+}
+
+const ROW: f64 = 26.0;
+const LABEL: f64 = 230.0;
+const PLOT: f64 = 420.0;
+
+fn success_bars(report: &Report) -> String {
+    let h = ROW * report.objects.len() as f64 + 40.0;
+    let mut s = format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{}\" height=\"{h}\" role=\"img\" aria-label=\"success per object\">",
+        LABEL + PLOT + 60.0
+    );
+    for (i, o) in report.objects.iter().enumerate() {
+        let y = 10.0 + ROW * i as f64;
+        let rate = o.success_rate();
+        let (lo, hi) = o.success_interval;
+        let _ = write!(
+            s,
+            "<text x=\"{}\" y=\"{}\" text-anchor=\"end\">{} · {}</text>\
+             <rect x=\"{LABEL}\" y=\"{y}\" width=\"{:.1}\" height=\"16\" fill=\"#4c9a2a\"/>\
+             <line x1=\"{:.1}\" x2=\"{:.1}\" y1=\"{}\" y2=\"{}\" stroke=\"#222\" stroke-width=\"2\"/>\
+             <text x=\"{:.1}\" y=\"{}\">{:.0} %</text>",
+            LABEL - 8.0,
+            y + 13.0,
+            esc(&o.object),
+            esc(&o.robot),
+            PLOT * rate,
+            LABEL + PLOT * lo,
+            LABEL + PLOT * hi,
+            y + 8.0,
+            y + 8.0,
+            LABEL + PLOT + 8.0,
+            y + 13.0,
+            100.0 * rate
+        );
+    }
+    let axis = 10.0 + ROW * report.objects.len() as f64 + 4.0;
+    for t in [0.0, 0.5, 1.0] {
+        let _ = write!(
+            s,
+            "<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\" class=\"axis\">{:.0} %</text>",
+            LABEL + PLOT * t,
+            axis + 14.0,
+            100.0 * t
+        );
+    }
+    s.push_str("</svg>");
+    s
+}
+
+fn failure_stacks(report: &Report) -> String {
+    let h = ROW * report.objects.len() as f64 + 50.0;
+    let mut s = format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{}\" height=\"{h}\" role=\"img\" aria-label=\"failure reasons per object\">",
+        LABEL + PLOT + 60.0
+    );
+    let mut reasons: Vec<&String> = report
+        .objects
+        .iter()
+        .flat_map(|o| o.failures.keys())
+        .collect();
+    reasons.sort();
+    reasons.dedup();
+    for (i, o) in report.objects.iter().enumerate() {
+        let y = 10.0 + ROW * i as f64;
+        let _ = write!(
+            s,
+            "<text x=\"{}\" y=\"{}\" text-anchor=\"end\">{} · {}</text>",
+            LABEL - 8.0,
+            y + 13.0,
+            esc(&o.object),
+            esc(&o.robot)
+        );
+        let mut x = LABEL;
+        let n = o.episodes.max(1) as f64;
+        let ok = PLOT * o.successes as f64 / n;
+        let _ = write!(
+            s,
+            "<rect x=\"{x:.1}\" y=\"{y}\" width=\"{ok:.1}\" height=\"16\" fill=\"#4c9a2a\"><title>success: {}</title></rect>",
+            o.successes
+        );
+        x += ok;
+        for (reason, count) in &o.failures {
+            let w = PLOT * *count as f64 / n;
+            let _ = write!(
+                s,
+                "<rect x=\"{x:.1}\" y=\"{y}\" width=\"{w:.1}\" height=\"16\" fill=\"{}\"><title>{}: {count}</title></rect>",
+                colour(reason),
+                esc(reason)
+            );
+            x += w;
+        }
+    }
+    let legend_y = 10.0 + ROW * report.objects.len() as f64 + 14.0;
+    let mut x = LABEL;
+    for reason in std::iter::once(&"success".to_string()).chain(reasons.iter().copied()) {
+        let fill = if reason == "success" {
+            "#4c9a2a"
+        } else {
+            colour(reason)
+        };
+        let _ = write!(
+            s,
+            "<rect x=\"{x:.1}\" y=\"{legend_y}\" width=\"12\" height=\"12\" fill=\"{fill}\"/>\
+             <text x=\"{:.1}\" y=\"{:.1}\" class=\"axis\">{}</text>",
+            x + 16.0,
+            legend_y + 11.0,
+            esc(reason)
+        );
+        x += 22.0 + 7.5 * reason.len() as f64;
+    }
+    s.push_str("</svg>");
+    s
+}
+
+fn iou_vs_success(records: &[EpisodeRecord]) -> String {
+    let (w, h, left, top) = (LABEL + PLOT, 180.0, 80.0, 20.0);
+    let mut s = format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{}\" height=\"{}\" role=\"img\" aria-label=\"segmentation IoU vs grasp outcome\">",
+        w + 20.0,
+        h + 50.0
+    );
+    let plot_w = w - left;
+    for (label, y) in [("success", top + 20.0), ("failure", top + h - 40.0)] {
+        let _ = write!(
+            s,
+            "<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"end\">{label}</text>\
+             <line x1=\"{left}\" x2=\"{w}\" y1=\"{y}\" y2=\"{y}\" stroke=\"#ddd\"/>",
+            left - 8.0,
+            y + 4.0
+        );
+    }
+    for (i, r) in records.iter().enumerate() {
+        let Some(iou) = r.seg_iou else { continue };
+        // Deterministic jitter from the episode's position, so overlapping points stay visible.
+        let jitter = ((i * 37) % 17) as f64 - 8.0;
+        let y = if r.success {
+            top + 20.0
+        } else {
+            top + h - 40.0
+        } + jitter;
+        let fill = if r.success {
+            "#4c9a2a"
+        } else {
+            r.failure.map_or("#17becf", |f| colour(f.as_str()))
+        };
+        let _ = write!(
+            s,
+            "<circle cx=\"{:.1}\" cy=\"{y:.1}\" r=\"4\" fill=\"{fill}\" fill-opacity=\"0.8\"><title>{}: IoU {iou:.3}</title></circle>",
+            left + plot_w * iou.clamp(0.0, 1.0),
+            esc(&r.episode_id)
+        );
+    }
+    for t in [0.0, 0.25, 0.5, 0.75, 1.0] {
+        let _ = write!(
+            s,
+            "<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\" class=\"axis\">{t}</text>",
+            left + plot_w * t,
+            top + h
+        );
+    }
+    let _ = write!(
+        s,
+        "<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\" class=\"axis\">segmentation IoU</text></svg>",
+        left + plot_w / 2.0,
+        top + h + 20.0
+    );
+    s
+}
+
+/// The whole page.
+pub fn page(report: &Report, records: &[EpisodeRecord]) -> String {
+    let mut s = String::new();
+    let _ = write!(
+        s,
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\
+         <title>partgrasp report: {0}</title><style>\
+         body{{font:14px/1.4 system-ui,sans-serif;margin:2em;color:#222;max-width:1000px}}\
+         table{{border-collapse:collapse;margin:1em 0}}td,th{{border:1px solid #ccc;padding:3px 8px;text-align:right;white-space:nowrap}}\
+         td:first-child,td:nth-child(2),td:nth-child(3),th{{text-align:left}}\
+         svg text{{font:12px system-ui,sans-serif}}svg .axis{{fill:#666}}h2{{margin-top:1.5em}}\
+         .headline{{font-size:16px;font-weight:600}}</style></head><body>\
+         <h1>partgrasp report: {0}</h1><p class=\"headline\">{1}</p>\
+         <p>{2}/{3} episodes succeeded ({4:.1} %, 95 % interval {5:.1}–{6:.1} %); sim faults: {7}.</p>",
+        esc(&report.scenario),
+        esc(&report.headline),
+        report.successes,
+        report.episodes,
+        100.0 * report.success_rate,
+        100.0 * report.success_interval.0,
+        100.0 * report.success_interval.1,
+        report.sim_faults
+    );
+    s.push_str(
+        "<table><tr><th>object</th><th>part</th><th>robot</th><th>episodes</th><th>success</th>\
+         <th>95 % interval</th><th>seg IoU</th><th>seg acc@0.5</th><th>sim faults</th><th>failures</th></tr>",
+    );
+    for o in &report.objects {
+        let failures = o
+            .failures
+            .iter()
+            .map(|(k, v)| format!("{}: {v}", esc(k)))
+            .collect::<Vec<_>>()
+            .join(", ");
+        let _ = write!(
+            s,
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}/{} ({:.1} %)</td><td>{:.1}–{:.1} %</td>\
+             <td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+            esc(&o.object),
+            esc(&o.part),
+            esc(&o.robot),
+            o.episodes,
+            o.successes,
+            o.episodes,
+            100.0 * o.success_rate(),
+            100.0 * o.success_interval.0,
+            100.0 * o.success_interval.1,
+            o.mean_seg_iou.map_or("-".into(), |v| format!("{v:.3}")),
+            o.seg_accuracy.map_or("-".into(), |v| format!("{:.0} %", 100.0 * v)),
+            o.sim_faults,
+            if failures.is_empty() { "-".into() } else { failures }
+        );
+    }
+    s.push_str("</table>");
+    let _ = writeln!(
+        s,
+        "<h2>Success per object (bars: rate; whiskers: Wilson 95 % interval)</h2>{}\
+         <h2>Outcome per object</h2>{}\
+         <h2>Segmentation IoU against grasp outcome (one dot per episode)</h2>{}\
+         </body></html>",
+        success_bars(report),
+        failure_stacks(report),
+        iou_vs_success(records)
+    );
+    s
+}
