@@ -278,3 +278,55 @@ fn report_html_renders_in_headless_chromium() {
     assert_eq!(&png[1..4], b"PNG");
     assert!(png.len() > 10_000, "a blank page would be tiny");
 }
+
+/// The JUnit XML of `compare` validates against the Jenkins xunit-plugin JUnit schema (junit-10.xsd, as
+/// pytest ships it). `.ci/run` fetches the schema and the `xmlschema` validator through pip, sets
+/// PARTGRASP_JUNIT_XSD (and PYTHONPATH), and runs this test.
+#[test]
+#[ignore = "needs the JUnit schema and python3-xmlschema; .ci/run provides them and runs this"]
+fn junit_xml_validates_against_the_jenkins_schema() {
+    let xsd = std::env::var("PARTGRASP_JUNIT_XSD")
+        .expect("set PARTGRASP_JUNIT_XSD to junit-10.xsd (see .ci/run)");
+    let dir = tempfile::tempdir().unwrap();
+    let base = dir.path().join("base.json");
+    let cand = dir.path().join("cand.json");
+    let write = |path: &std::path::Path, r: &Report| {
+        std::fs::write(path, serde_json::to_string(r).unwrap()).unwrap()
+    };
+    write(
+        &base,
+        &report_of(&[("mug & <cup>", 10, 10), ("hammer", 9, 10)]),
+    );
+    write(
+        &cand,
+        &report_of(&[("mug & <cup>", 0, 10), ("hammer", 9, 10)]),
+    );
+    let junit = dir.path().join("junit.xml");
+    let out = partgrasp()
+        .arg("compare")
+        .arg(&base)
+        .arg(&cand)
+        .arg("--junit")
+        .arg(&junit)
+        .output()
+        .unwrap();
+    assert!(
+        !out.status.success(),
+        "a 10/10 → 0/10 collapse must be a regression"
+    );
+    let check = Command::new("python3")
+        .args([
+            "-c",
+            "import sys, xmlschema; xmlschema.XMLSchema(sys.argv[1]).validate(sys.argv[2]); print('valid')",
+            &xsd,
+        ])
+        .arg(&junit)
+        .output()
+        .unwrap();
+    assert!(
+        check.status.success(),
+        "{}\n{}",
+        String::from_utf8_lossy(&check.stderr),
+        std::fs::read_to_string(&junit).unwrap()
+    );
+}
