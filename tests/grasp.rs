@@ -146,3 +146,73 @@ fn no_grasp_that_puts_fingers_through_the_table() {
         );
     }
 }
+
+/// A standing knob seen from one side, as single-view D415 depth returns it: the top and the part of the
+/// side facing the camera, nothing of its flanks or far side. No two-sided antipodal pair exists; the one-sided fallback closes
+/// level across the knob, centred on it, and only that fallback finds a grasp.
+#[test]
+fn one_sided_pairs_grasp_a_knob_whose_far_side_is_unseen() {
+    let (r, h, cx) = (0.015, 0.025, 0.5);
+    let mut pts = Vec::new();
+    // Top disc.
+    let steps = (r / 0.0025) as i32;
+    for i in -steps..=steps {
+        for j in -steps..=steps {
+            let (x, y) = (i as f64 * 0.0025, j as f64 * 0.0025);
+            if x * x + y * y <= r * r {
+                pts.push(Point3::new(cx + x, y, TABLE + h));
+            }
+        }
+    }
+    // The side facing the camera (±43° about −x; the grazing flanks and the far side are holes).
+    for k in 0..=12 {
+        let a = std::f64::consts::PI - 0.75 + 1.5 * k as f64 / 12.0;
+        for z in 1..10 {
+            pts.push(Point3::new(
+                cx + r * a.cos(),
+                r * a.sin(),
+                TABLE + z as f64 * 0.0025,
+            ));
+        }
+    }
+    let n = pts.len();
+    let cloud = PointCloud { points: pts };
+    let mask = PartMask {
+        mask: vec![true; n],
+    };
+    let request = GraspRequest {
+        cloud: &cloud,
+        mask: &mask,
+        viewpoint: Point3::new(0.1, 0.0, TABLE + 0.4),
+        table_height: TABLE,
+        view: None,
+        seed: 3,
+    };
+    let rig = common::panda_rig(&common::layout());
+    let make = |one_sided| {
+        AntipodalGenerator::new(
+            GripperModel::from_robot(&rig.robot),
+            AntipodalSettings {
+                one_sided,
+                ..Default::default()
+            },
+        )
+    };
+    assert!(
+        make(false).generate(&request).is_empty(),
+        "the two-sided sampler should find no pair on a half-seen knob"
+    );
+    let grasps = make(true).generate(&request);
+    assert!(!grasps.is_empty());
+    let best = &grasps[0];
+    let closing = best.world_from_tcp.rotation * Vector3::y();
+    assert!(closing.z.abs() < 0.2, "closing axis not level: {closing:?}");
+    let tcp = best.world_from_tcp.translation.vector;
+    let off = ((tcp.x - cx).powi(2) + tcp.y.powi(2)).sqrt();
+    assert!(off < 0.01, "grasp centre {off} m off the knob axis");
+    assert!(
+        best.width >= 2.0 * r && best.width <= 0.08,
+        "width {}",
+        best.width
+    );
+}

@@ -111,7 +111,7 @@ fn run(dir: &std::path::Path, name: &str, sensor: &str) -> std::path::PathBuf {
             "scenarios/smoke.toml",
             "--quiet",
             "--only",
-            "pot_lid",
+            "mug",
             "--sensor",
             sensor,
         ])
@@ -129,7 +129,7 @@ fn compare_passes_identical_runs_and_flags_a_weakened_sensor() {
     let dir = tempfile::tempdir().unwrap();
     let a = run(dir.path(), "a", "ideal");
     let b = run(dir.path(), "b", "ideal");
-    let weak = run(dir.path(), "weak", "analytic");
+    let weak = run(dir.path(), "weak", "active-stereo");
     let same = partgrasp().arg("compare").arg(&a).arg(&b).output().unwrap();
     assert!(
         same.status.success(),
@@ -137,8 +137,8 @@ fn compare_passes_identical_runs_and_flags_a_weakened_sensor() {
         String::from_utf8_lossy(&same.stdout)
     );
     assert!(String::from_utf8_lossy(&same.stdout).contains("no regression"));
-    // Ideal → D415 depth costs the pot lid 3 of 5 grasps: not significant on 5 episodes (Fisher p 0.17),
-    // a regression under a 30-point tolerance.
+    // Ideal → active-stereo depth costs the mug handle 2 of its 3 grasps (3/5 → 1/5): not significant on
+    // 5 episodes (Fisher p 0.52), a regression under a 30-point tolerance.
     let junit = dir.path().join("junit.xml");
     let worse = partgrasp()
         .arg("compare")
@@ -151,12 +151,12 @@ fn compare_passes_identical_runs_and_flags_a_weakened_sensor() {
     let stdout = String::from_utf8_lossy(&worse.stdout);
     assert!(!worse.status.success(), "{stdout}");
     assert!(
-        stdout.contains("pot_lid") && stdout.contains("max_drop"),
+        stdout.contains("mug") && stdout.contains("max_drop"),
         "{stdout}"
     );
     let xml = std::fs::read_to_string(&junit).unwrap();
     assert!(xml.starts_with("<?xml"));
-    assert_eq!(xml.matches("<testcase ").count(), 2, "{xml}"); // pot lid + overall
+    assert_eq!(xml.matches("<testcase ").count(), 2, "{xml}"); // mug + overall
     assert_eq!(xml.matches("<failure ").count(), 2, "{xml}");
     assert_eq!(xml.matches("<testsuite ").count(), 1);
 }

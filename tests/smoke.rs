@@ -1,7 +1,6 @@
 //! The smoke scenario end to end with the oracle segmenter: every failure carries a reason, every
 //! success is a lift on the part, every finished episode is on disk — on ideal depth (the walking
-//! skeleton's bar: ≥ 80 %) and on the scenario's own D415 analytic depth (a regression floor at what it
-//! measured when the sensor model landed).
+//! skeleton's bar: ≥ 80 %) and on the scenario's own D415 analytic depth (the same bar).
 
 mod common;
 

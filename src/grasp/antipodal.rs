@@ -47,6 +47,9 @@ pub struct AntipodalSettings {
     /// Score weight of pad coverage (the fraction of the pad face the part fills). Pinching a mug
     /// handle's corner with half a pad let the mug pivot and drove the pad 3–4 mm into the handle.
     pub coverage_weight: f64,
+    /// When no two-sided pair gives a grasp, try one-sided pairs (close along a contact's inward normal
+    /// across the part as far as it was observed). Single-view D415 depth loses a knob's grazing sides.
+    pub one_sided: bool,
     pub top_k: usize,
 }
 
@@ -66,6 +69,7 @@ impl Default for AntipodalSettings {
             min_points_between: 4,
             normal_radius: 0.007,
             coverage_weight: 1.0,
+            one_sided: true,
             top_k: 16,
         }
     }
@@ -87,6 +91,9 @@ struct Pair {
     a: usize,
     b: usize,
     quality: f64,
+    /// Set for a one-sided pair: `b` is the farthest observed part point along `a`'s inward normal, not a
+    /// contact, and the fingers close along this axis.
+    one_sided: Option<Vector3<f64>>,
 }
 
 impl AntipodalGenerator {
@@ -130,6 +137,7 @@ impl AntipodalGenerator {
                         a,
                         b,
                         quality: (q - cos_cone) / (1.0 - cos_cone),
+                        one_sided: None,
                     });
                 }
             });
@@ -167,6 +175,60 @@ impl AntipodalGenerator {
     }
 }
 
+impl AntipodalGenerator {
+    /// Pairs for a part whose far side the camera did not see (a knob's sides at grazing incidence come
+    /// back as holes): from a first contact with a level-enough normal, close along the inward normal
+    /// made level, spanning the observed part points within a pad's half-width of that line — GPD's
+    /// single-view reasoning. Used only when no two-sided pair gives a grasp.
+    fn one_sided_pairs(
+        &self,
+        points: &[Point3<f64>],
+        normals: &[Vector3<f64>],
+        masked: &[usize],
+        grid: &VoxelGrid,
+        mask: &[bool],
+        rng: &mut ChaCha8Rng,
+    ) -> Vec<Pair> {
+        let max_span = self.gripper.max_width - 2.0 * self.settings.clearance;
+        let mut firsts = masked.to_vec();
+        firsts.shuffle(rng);
+        firsts.truncate(self.settings.samples);
+        let mut pairs = Vec::new();
+        for &a in &firsts {
+            let inward = -normals[a];
+            let level = Vector3::new(inward.x, inward.y, 0.0);
+            // A steep normal (the top of the knob) gives no sideways closing axis.
+            if level.norm() < 0.5 {
+                continue;
+            }
+            let u = level.normalize();
+            let mut far: Option<(f64, usize)> = None;
+            grid.for_each_within(points, &points[a], max_span, |b| {
+                if !mask[b] {
+                    return;
+                }
+                let d = points[b] - points[a];
+                let along = d.dot(&u);
+                let lateral = (d - u * along).norm();
+                if along > 0.0 && lateral < 0.01 && far.is_none_or(|f| along > f.0) {
+                    far = Some((along, b));
+                }
+            });
+            if let Some((span, b)) = far {
+                if span >= 0.004 && span <= max_span {
+                    pairs.push(Pair {
+                        a,
+                        b,
+                        quality: 0.0,
+                        one_sided: Some(u),
+                    });
+                }
+            }
+        }
+        pairs
+    }
+}
+
 impl GraspGenerator for AntipodalGenerator {
     fn name(&self) -> &str {
         "antipodal"
@@ -195,23 +257,34 @@ impl GraspGenerator for AntipodalGenerator {
         let down = -Vector3::z();
         let evaluate = |pair: &Pair| -> Vec<GraspCandidate> {
             let mut out = Vec::new();
-            let (pa, pb) = (points[pair.a], points[pair.b]);
+            let (pa, pb) = match pair.one_sided {
+                // The unseen far contact: as far along the closing axis as the part was seen to reach.
+                Some(u) => (
+                    points[pair.a],
+                    points[pair.a] + u * (points[pair.b] - points[pair.a]).dot(&u),
+                ),
+                None => (points[pair.a], points[pair.b]),
+            };
             let center = nalgebra::center(&pa, &pb);
             // Any closing direction inside both friction cones is antipodal; take the most level one
             // (a horizontal closing axis keeps both fingers at one height and loads the pads evenly).
             let line = (pb - pa).normalize();
-            let closing = [1.0, 0.75, 0.5, 0.25, 0.0]
-                .iter()
-                .map(|&t| {
-                    let flat = Vector3::new(line.x, line.y, 0.0);
-                    if flat.norm() < 1e-6 {
-                        line
-                    } else {
-                        (line * (1.0 - t) + flat.normalize() * t).normalize()
-                    }
-                })
-                .find(|u| -normals[pair.a].dot(u) >= cos_cone && normals[pair.b].dot(u) >= cos_cone)
-                .unwrap_or(line);
+            let closing = pair.one_sided.unwrap_or_else(|| {
+                [1.0, 0.75, 0.5, 0.25, 0.0]
+                    .iter()
+                    .map(|&t| {
+                        let flat = Vector3::new(line.x, line.y, 0.0);
+                        if flat.norm() < 1e-6 {
+                            line
+                        } else {
+                            (line * (1.0 - t) + flat.normalize() * t).normalize()
+                        }
+                    })
+                    .find(|u| {
+                        -normals[pair.a].dot(u) >= cos_cone && normals[pair.b].dot(u) >= cos_cone
+                    })
+                    .unwrap_or(line)
+            });
             let span = (pb - pa).norm();
             let width = (span + 2.0 * s.clearance).min(self.gripper.max_width);
             // Top-down where the closing axis allows it, else along the line of sight.
@@ -271,13 +344,21 @@ impl GraspGenerator for AntipodalGenerator {
             out
         };
         // Pairs are independent: evaluate them in parallel, keeping their (seeded) order.
-        let mut out: Vec<GraspCandidate> = pairs
-            .par_iter()
-            .map(evaluate)
-            .collect::<Vec<_>>()
-            .into_iter()
-            .flatten()
-            .collect();
+        let evaluate_all = |pairs: &[Pair]| -> Vec<GraspCandidate> {
+            pairs
+                .par_iter()
+                .map(evaluate)
+                .collect::<Vec<_>>()
+                .into_iter()
+                .flatten()
+                .collect()
+        };
+        let mut out = evaluate_all(&pairs);
+        if out.is_empty() && s.one_sided {
+            let one_sided =
+                self.one_sided_pairs(points, &normals, &masked, &grid, &req.mask.mask, &mut rng);
+            out = evaluate_all(&one_sided);
+        }
         // Best first; ties broken by generation order, which is seeded, so the ranking is deterministic.
         out.sort_by(|a, b| b.score.total_cmp(&a.score));
         let mut kept: Vec<GraspCandidate> = Vec::new();
