@@ -101,6 +101,19 @@ impl AntipodalGenerator {
         AntipodalGenerator { gripper, settings }
     }
 
+    /// The widest contact span the open gripper takes with its clearance on both sides.
+    fn max_span(&self) -> f64 {
+        self.gripper.max_width - 2.0 * self.settings.clearance
+    }
+
+    /// A seeded sample of the masked points to start pairs from.
+    fn first_contacts(&self, masked: &[usize], rng: &mut ChaCha8Rng) -> Vec<usize> {
+        let mut firsts = masked.to_vec();
+        firsts.shuffle(rng);
+        firsts.truncate(self.settings.samples);
+        firsts
+    }
+
     fn pairs(
         &self,
         points: &[Point3<f64>],
@@ -111,10 +124,7 @@ impl AntipodalGenerator {
         rng: &mut ChaCha8Rng,
     ) -> Vec<Pair> {
         let cos_cone = self.settings.cos_cone();
-        let max_span = self.gripper.max_width - 2.0 * self.settings.clearance;
-        let mut firsts = masked.to_vec();
-        firsts.shuffle(rng);
-        firsts.truncate(self.settings.samples);
+        let (max_span, firsts) = (self.max_span(), self.first_contacts(masked, rng));
         let mut pairs = Vec::new();
         for &a in &firsts {
             let mut best: Option<Pair> = None;
@@ -189,10 +199,7 @@ impl AntipodalGenerator {
         mask: &[bool],
         rng: &mut ChaCha8Rng,
     ) -> Vec<Pair> {
-        let max_span = self.gripper.max_width - 2.0 * self.settings.clearance;
-        let mut firsts = masked.to_vec();
-        firsts.shuffle(rng);
-        firsts.truncate(self.settings.samples);
+        let (max_span, firsts) = (self.max_span(), self.first_contacts(masked, rng));
         let mut pairs = Vec::new();
         for &a in &firsts {
             let inward = -normals[a];
