@@ -205,14 +205,20 @@ impl AnalyticD415 {
                     if truth.view_cosine(i) < min_cos {
                         continue;
                     }
-                    let p =
-                        pt_to_gvec(&(world_from_camera * nalgebra::Point3::from(truth.point(i))));
-                    // The segment to the point ends on its own surface: ignore its last millimetre.
-                    let tolerance = (0.001 + 0.002 * z) as f32;
-                    if occl[u] && scene.blocked(right, p, tolerance) {
+                    // Shadow rays only for the row scan's candidates: most pixels see both.
+                    let (mut occluded, mut shadowed) = (false, false);
+                    if occl[u] || shade[u] {
+                        let p = pt_to_gvec(
+                            &(world_from_camera * nalgebra::Point3::from(truth.point(i))),
+                        );
+                        // The segment to the point ends on its own surface: ignore its last mm.
+                        let tolerance = (0.001 + 0.002 * z) as f32;
+                        occluded = occl[u] && scene.blocked(right, p, tolerance);
+                        shadowed = !occluded && shade[u] && scene.blocked(projector, p, tolerance);
+                    }
+                    if occluded {
                         continue;
                     }
-                    let shadowed = shade[u] && scene.blocked(projector, p, tolerance);
                     if shadowed && self.settings.projector_shadow == ShadowMode::Invalid {
                         continue;
                     }

@@ -255,13 +255,8 @@ impl SceneGeometry {
         SceneGeometry { items, bvh }
     }
 
-    /// Nearest hit along a world ray (`dir` need not be unit; the result is in units of `dir`).
-    pub fn cast(&self, origin: GVec, dir: GVec, max_t: f32) -> Option<(f32, HitLabel)> {
-        self.nearest(&Ray::new(origin, dir), max_t)
-            .map(|(i, t)| (t, self.items[i].surface.label))
-    }
-
-    /// Nearest hit with its surface normal and material.
+    /// Nearest hit along a world ray with its surface normal and material (`dir` need not be unit; `t`
+    /// is in units of `dir`).
     pub fn cast_with_normal(&self, origin: GVec, dir: GVec, max_t: f32) -> Option<Hit> {
         let ray = Ray::new(origin, dir);
         let (i, t) = self.nearest(&ray, max_t)?;

@@ -245,11 +245,10 @@ impl Default for ViewBuffers {
     }
 }
 
-/// An IR image pair and the ray-cast truth of the left view, for inspection and export.
+/// The IR image pair and the disparity image (pixels, 0: none) of one capture, for inspection and export.
 pub struct StereoCapture {
     pub left_ir: Vec<u8>,
     pub right_ir: Vec<u8>,
-    pub truth: RayImage,
     pub disparity: Vec<f32>,
 }
 
@@ -374,38 +373,13 @@ impl ActiveStereoD415 {
         ir
     }
 
-    /// Full capture with the intermediate images.
+    /// The capture with its intermediate images: the IR pair and the disparity image.
     pub fn capture_full(
         &self,
         scene: &SceneGeometry,
         world_from_camera: &Iso,
         seed: u64,
     ) -> (DepthFrame, LabelImage, StereoCapture) {
-        let (frame, labels, left_ir, right_ir, disparity) =
-            self.capture_views(scene, world_from_camera, seed, |truth| truth.clone());
-        let (truth, disparity) = disparity;
-        (
-            frame,
-            labels,
-            StereoCapture {
-                left_ir,
-                right_ir,
-                truth,
-                disparity,
-            },
-        )
-    }
-
-    /// The capture, its IR pair, and `keep` applied to the left view's ray-cast truth (with the
-    /// disparity image).
-    #[allow(clippy::type_complexity)]
-    fn capture_views<T>(
-        &self,
-        scene: &SceneGeometry,
-        world_from_camera: &Iso,
-        seed: u64,
-        keep: impl FnOnce(&RayImage) -> T,
-    ) -> (DepthFrame, LabelImage, Vec<u8>, Vec<u8>, (T, Vec<f32>)) {
         let k = self.rig.intrinsics;
         let mut b = self
             .images
@@ -456,7 +430,6 @@ impl ActiveStereoD415 {
                     lrow[u] = label_near(truth, u, v, zq);
                 }
             });
-        let kept = keep(truth);
         if let Ok(mut slot) = self.images.try_lock() {
             *slot = Some(b);
         }
@@ -466,9 +439,11 @@ impl ActiveStereoD415 {
                 depth,
             },
             LabelImage { labels },
-            left_ir,
-            right_ir,
-            (kept, disparity),
+            StereoCapture {
+                left_ir,
+                right_ir,
+                disparity,
+            },
         )
     }
 
@@ -965,7 +940,7 @@ impl DepthSensor for ActiveStereoD415 {
         world_from_camera: &Iso,
         seed: u64,
     ) -> (DepthFrame, LabelImage) {
-        let (frame, labels, ..) = self.capture_views(scene, world_from_camera, seed, |_| ());
+        let (frame, labels, _) = self.capture_full(scene, world_from_camera, seed);
         (frame, labels)
     }
 
@@ -975,8 +950,7 @@ impl DepthSensor for ActiveStereoD415 {
         world_from_camera: &Iso,
         seed: u64,
     ) -> (DepthFrame, LabelImage, Vec<GreyImage>) {
-        let (frame, labels, left_ir, right_ir, _) =
-            self.capture_views(scene, world_from_camera, seed, |_| ());
+        let (frame, labels, full) = self.capture_full(scene, world_from_camera, seed);
         let k = self.rig.intrinsics;
         let image = |name, pixels| GreyImage {
             name,
@@ -984,7 +958,10 @@ impl DepthSensor for ActiveStereoD415 {
             height: k.height,
             pixels,
         };
-        let views = vec![image("ir_left", left_ir), image("ir_right", right_ir)];
+        let views = vec![
+            image("ir_left", full.left_ir),
+            image("ir_right", full.right_ir),
+        ];
         (frame, labels, views)
     }
 }
