@@ -354,10 +354,9 @@ fn report_run(run: &Path) -> Result<()> {
     let episodes = run.join("episodes.jsonl");
     let records = report::read_episodes(&episodes)
         .with_context(|| format!("reading {}", episodes.display()))?;
-    report::Report::new(&records)
-        .with_thresholds(manifest_thresholds(run))
-        .write(run, &records)?;
-    print!("{}", report::table(&records));
+    let summary = report::Report::new(&records).with_thresholds(manifest_thresholds(run));
+    summary.write(run, &records)?;
+    print!("{}", summary.table());
     println!(
         "reports: {}, {}, {}",
         run.join("report.json").display(),
@@ -608,17 +607,13 @@ fn run(args: RunArgs) -> Result<()> {
         scenario.run(&episodes, on_done)?
     };
     bar.finish_and_clear();
-    report::Report::new(&records)
-        .with_thresholds(scenario.thresholds)
-        .write(&dir, &records)?;
+    let summary = report::Report::new(&records).with_thresholds(scenario.thresholds);
+    summary.write(&dir, &records)?;
     if json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&report::summarize(&records))?
-        );
+        println!("{}", serde_json::to_string_pretty(&summary.objects)?);
     } else if !quiet {
-        print!("{}", report::table(&records));
-        println!("{}", report::Report::new(&records).headline);
+        print!("{}", summary.table());
+        println!("{}", summary.headline);
         println!("episodes: {}", episodes.display());
     }
     Ok(())

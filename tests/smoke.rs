@@ -18,7 +18,7 @@ fn run_smoke(sensor: Option<SensorKind>) -> Vec<EpisodeRecord> {
     let records = scenario
         .run(&dir.path().join("episodes.jsonl"), |_| {})
         .unwrap();
-    print!("{}", partgrasp::report::table(&records));
+    print!("{}", partgrasp::report::Report::new(&records).table());
     for r in &records {
         assert_eq!(
             r.success,

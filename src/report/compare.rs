@@ -240,12 +240,7 @@ impl Comparison {
 
     /// JUnit XML: one test case per object × robot plus the overall line; a regression is a failure.
     pub fn junit(&self, suite: &str) -> String {
-        let esc = |t: &str| {
-            t.replace('&', "&amp;")
-                .replace('<', "&lt;")
-                .replace('>', "&gt;")
-                .replace('"', "&quot;")
-        };
+        let esc = super::escape_xml;
         let cases: Vec<&Change> = self.objects.iter().chain([&self.overall]).collect();
         let failures = cases.iter().filter(|c| c.regression.is_some()).count();
         let mut s = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");

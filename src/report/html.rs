@@ -5,15 +5,8 @@
 
 use std::fmt::Write;
 
-use super::Report;
+use super::{escape_xml as esc, Report};
 use crate::episode::EpisodeRecord;
-
-fn esc(t: &str) -> String {
-    t.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
-}
 
 /// A colour per failure reason (fixed, so pages compare at a glance).
 fn colour(reason: &str) -> &'static str {
@@ -211,27 +204,16 @@ pub fn page(report: &Report, records: &[EpisodeRecord]) -> String {
          svg text{{font:12px system-ui,sans-serif}}svg .axis{{fill:#666}}h2{{margin-top:1.5em}}\
          .headline{{font-size:16px;font-weight:600}}</style></head><body>\
          <h1>partgrasp report: {0}</h1><p class=\"headline\">{1}</p>\
-         <p>{2}/{3} episodes succeeded ({4:.1} %, 95 % interval {5:.1}–{6:.1} %); sim faults: {7}.</p>",
+         <p>{2}</p>",
         esc(&report.scenario),
         esc(&report.headline),
-        report.successes,
-        report.episodes,
-        100.0 * report.success_rate,
-        100.0 * report.success_interval.0,
-        100.0 * report.success_interval.1,
-        report.sim_faults
+        esc(&report.outcome_line())
     );
     s.push_str(
         "<table><tr><th>object</th><th>part</th><th>robot</th><th>episodes</th><th>success</th>\
          <th>95 % interval</th><th>seg IoU</th><th>seg acc@0.5</th><th>sim faults</th><th>failures</th></tr>",
     );
     for o in &report.objects {
-        let failures = o
-            .failures
-            .iter()
-            .map(|(k, v)| format!("{}: {v}", esc(k)))
-            .collect::<Vec<_>>()
-            .join(", ");
         let _ = write!(
             s,
             "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}/{} ({:.1} %)</td><td>{:.1}–{:.1} %</td>\
@@ -248,7 +230,7 @@ pub fn page(report: &Report, records: &[EpisodeRecord]) -> String {
             o.mean_seg_iou.map_or("-".into(), |v| format!("{v:.3}")),
             o.seg_accuracy.map_or("-".into(), |v| format!("{:.0} %", 100.0 * v)),
             o.sim_faults,
-            if failures.is_empty() { "-".into() } else { failures }
+            esc(&o.failure_list(": ", ", "))
         );
     }
     s.push_str("</table>");

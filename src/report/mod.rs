@@ -1,4 +1,4 @@
-//! Summaries of finished episodes: the per-object table printed after a run, `report.json` (machine
+//! Summaries of finished episodes ([`Report`]): the per-object table printed after a run, `report.json` (machine
 //! readable) and `report.md`, with Wilson 95 % intervals on every success rate and the overall numbers in
 //! the UniPart paper's form.
 
@@ -58,6 +58,37 @@ impl ObjectSummary {
     pub fn success_rate(&self) -> f64 {
         self.successes as f64 / self.episodes.max(1) as f64
     }
+
+    /// The failure counts as `reason{kv}count`, joined by `sep` ("-" when there are none).
+    pub fn failure_list(&self, kv: &str, sep: &str) -> String {
+        if self.failures.is_empty() {
+            return "-".to_string();
+        }
+        self.failures
+            .iter()
+            .map(|(k, v)| format!("{k}{kv}{v}"))
+            .collect::<Vec<_>>()
+            .join(sep)
+    }
+}
+
+/// Text made safe for XML/HTML character data and attribute values.
+pub(crate) fn escape_xml(t: &str) -> String {
+    t.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+fn mean(values: &[f64]) -> Option<f64> {
+    (!values.is_empty()).then(|| values.iter().sum::<f64>() / values.len() as f64)
+}
+
+fn count_sim_faults<'a>(records: impl IntoIterator<Item = &'a EpisodeRecord>) -> usize {
+    records
+        .into_iter()
+        .filter(|r| r.failure == Some(crate::score::FailureReason::SimFault))
+        .count()
 }
 
 /// Groups records by (object, robot), in name order.
@@ -86,67 +117,14 @@ pub fn summarize(records: &[EpisodeRecord]) -> Vec<ObjectSummary> {
                 successes,
                 success_interval: wilson_interval(successes, rs.len()),
                 seg_accuracy: seg_accuracy(&ious),
-                sim_faults: rs
-                    .iter()
-                    .filter(|r| r.failure == Some(crate::score::FailureReason::SimFault))
-                    .count(),
-                mean_seg_iou: (!ious.is_empty())
-                    .then(|| ious.iter().sum::<f64>() / ious.len() as f64),
+                sim_faults: count_sim_faults(rs.iter().copied()),
+                mean_seg_iou: mean(&ious),
                 failures,
                 object,
                 robot,
             }
         })
         .collect()
-}
-
-/// The per-object table as plain text.
-pub fn table(records: &[EpisodeRecord]) -> String {
-    let rows = summarize(records);
-    let mut s = String::new();
-    let _ = writeln!(
-        s,
-        "{:<16} {:<10} {:<14} {:>8} {:>9} {:>8} {:>10}  failures",
-        "object", "part", "robot", "episodes", "success", "seg IoU", "sim faults"
-    );
-    for r in &rows {
-        let failures = if r.failures.is_empty() {
-            "-".to_string()
-        } else {
-            r.failures
-                .iter()
-                .map(|(k, v)| format!("{k}:{v}"))
-                .collect::<Vec<_>>()
-                .join(" ")
-        };
-        let _ = writeln!(
-            s,
-            "{:<16} {:<10} {:<14} {:>8} {:>8.1}% {:>8} {:>10}  {}",
-            r.object,
-            r.part,
-            r.robot,
-            r.episodes,
-            100.0 * r.success_rate(),
-            r.mean_seg_iou
-                .map_or("-".to_string(), |v| format!("{v:.3}")),
-            r.sim_faults,
-            failures
-        );
-    }
-    let n = records.len();
-    let ok = records.iter().filter(|r| r.success).count();
-    let ious: Vec<f64> = records.iter().filter_map(|r| r.seg_iou).collect();
-    let _ = writeln!(
-        s,
-        "overall: {ok}/{n} grasps succeeded ({:.1}%), mean seg IoU {}",
-        100.0 * ok as f64 / n.max(1) as f64,
-        if ious.is_empty() {
-            "-".to_string()
-        } else {
-            format!("{:.3}", ious.iter().sum::<f64>() / ious.len() as f64)
-        }
-    );
-    s
 }
 
 fn seg_accuracy(ious: &[f64]) -> Option<f64> {
@@ -186,11 +164,8 @@ impl Report {
             successes: ok,
             success_rate: rate,
             success_interval: wilson_interval(ok, n),
-            sim_faults: records
-                .iter()
-                .filter(|r| r.failure == Some(crate::score::FailureReason::SimFault))
-                .count(),
-            mean_seg_iou: (!ious.is_empty()).then(|| ious.iter().sum::<f64>() / ious.len() as f64),
+            sim_faults: count_sim_faults(records),
+            mean_seg_iou: mean(&ious),
             seg_accuracy: accuracy,
             headline: format!(
                 "part segmentation accuracy {} (paper: {:.1} %), grasp success {:.1} % (paper: {:.1} %)",
@@ -210,36 +185,67 @@ impl Report {
         self
     }
 
-    /// The report as Markdown (a table per object × robot, then the headline).
-    pub fn markdown(&self) -> String {
+    /// The per-object table as plain text, with the overall line.
+    pub fn table(&self) -> String {
         let mut s = String::new();
-        let _ = writeln!(s, "# partgrasp report: {}\n", self.scenario);
-        let _ = writeln!(s, "**{}**\n", self.headline);
         let _ = writeln!(
             s,
-            "{}/{} episodes succeeded ({:.1} %, 95 % interval {:.1}–{:.1} %); sim faults: {}.\n",
+            "{:<16} {:<10} {:<14} {:>8} {:>9} {:>8} {:>10}  failures",
+            "object", "part", "robot", "episodes", "success", "seg IoU", "sim faults"
+        );
+        for r in &self.objects {
+            let _ = writeln!(
+                s,
+                "{:<16} {:<10} {:<14} {:>8} {:>8.1}% {:>8} {:>10}  {}",
+                r.object,
+                r.part,
+                r.robot,
+                r.episodes,
+                100.0 * r.success_rate(),
+                r.mean_seg_iou
+                    .map_or("-".to_string(), |v| format!("{v:.3}")),
+                r.sim_faults,
+                r.failure_list(":", " ")
+            );
+        }
+        let _ = writeln!(
+            s,
+            "overall: {}/{} grasps succeeded ({:.1}%), mean seg IoU {}",
+            self.successes,
+            self.episodes,
+            100.0 * self.success_rate,
+            self.mean_seg_iou
+                .map_or("-".to_string(), |v| format!("{v:.3}"))
+        );
+        s
+    }
+
+    /// "k/n episodes succeeded (…, 95 % interval …); sim faults: m." for the Markdown and HTML pages.
+    pub fn outcome_line(&self) -> String {
+        format!(
+            "{}/{} episodes succeeded ({:.1} %, 95 % interval {:.1}–{:.1} %); sim faults: {}.",
             self.successes,
             self.episodes,
             100.0 * self.success_rate,
             100.0 * self.success_interval.0,
             100.0 * self.success_interval.1,
             self.sim_faults
-        );
+        )
+    }
+
+    /// The report as Markdown (a table per object × robot, then the headline).
+    pub fn markdown(&self) -> String {
+        let mut s = String::new();
+        let _ = writeln!(s, "# partgrasp report: {}\n", self.scenario);
+        let _ = writeln!(s, "**{}**\n", self.headline);
+        let _ = writeln!(s, "{}\n", self.outcome_line());
         let _ = writeln!(
             s,
             "| object | part | robot | episodes | success | 95 % interval | seg IoU | seg acc@0.5 | sim faults | failures |"
         );
         let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|");
         for o in &self.objects {
-            let failures = if o.failures.is_empty() {
-                "-".to_string()
-            } else {
-                o.failures
-                    .iter()
-                    .map(|(k, v)| format!("{k}: {v}"))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            };
+            let failures = o.failure_list(": ", ", ");
             let _ = writeln!(
                 s,
                 "| {} | {} | {} | {} | {}/{} ({:.1} %) | {:.1}–{:.1} % | {} | {} | {} | {} |",
