@@ -331,11 +331,12 @@ impl Scenario {
         episodes: &Path,
         on_done: impl Fn(&EpisodeRecord) + Sync,
     ) -> Result<Vec<EpisodeRecord>> {
-        let finished: BTreeMap<String, EpisodeRecord> = crate::report::read_episodes(episodes)?
-            .into_iter()
-            .map(|r| (r.episode_id.clone(), r))
-            .collect();
         let text = crate::error::read_text(episodes)?;
+        let finished: BTreeMap<String, EpisodeRecord> =
+            crate::report::parse_episodes(episodes, &text)?
+                .into_iter()
+                .map(|r| (r.episode_id.clone(), r))
+                .collect();
         let complete = text.rfind('\n').map_or(0, |i| i + 1);
         let write_err = |source| Error::Write {
             path: episodes.to_path_buf(),

@@ -295,7 +295,11 @@ impl Report {
 /// Reads `episodes.jsonl`. A last line cut short (a run killed mid-write) is skipped; any other line
 /// that does not parse is an error naming its number.
 pub fn read_episodes(path: &Path) -> Result<Vec<EpisodeRecord>> {
-    let text = crate::error::read_text(path)?;
+    parse_episodes(path, &crate::error::read_text(path)?)
+}
+
+/// As [`read_episodes`], for the text of `path` already read.
+pub fn parse_episodes(path: &Path, text: &str) -> Result<Vec<EpisodeRecord>> {
     let lines: Vec<&str> = text.lines().collect();
     let complete = text.ends_with('\n');
     let mut records = Vec::new();
