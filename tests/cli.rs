@@ -1,13 +1,9 @@
 //! The `partgrasp` binary: a run writes its manifest and episodes; bad input exits non-zero with a message
 //! naming the file.
 
-use std::process::Command;
+mod common;
 
-fn partgrasp() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_partgrasp"));
-    c.current_dir(env!("CARGO_MANIFEST_DIR"));
-    c
-}
+use common::partgrasp;
 
 #[test]
 fn run_writes_manifest_and_one_line_per_episode() {

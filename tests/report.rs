@@ -3,6 +3,9 @@
 
 use partgrasp::report::compare::{compare, fisher_exact, holm, Thresholds};
 use partgrasp::report::{read_episodes, wilson_interval, Report};
+mod common;
+
+use common::partgrasp;
 use std::process::Command;
 
 fn close(a: f64, b: f64, tol: f64) -> bool {
@@ -95,12 +98,6 @@ fn episodes_file_with_a_cut_last_line_reads_the_finished_ones() {
         err.contains("line 1") && err.contains("episodes.jsonl"),
         "{err}"
     );
-}
-
-fn partgrasp() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_partgrasp"));
-    c.current_dir(env!("CARGO_MANIFEST_DIR"));
-    c
 }
 
 fn run(dir: &std::path::Path, name: &str, sensor: &str) -> std::path::PathBuf {

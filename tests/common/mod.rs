@@ -37,3 +37,10 @@ pub fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     std::fs::write(&p, text).unwrap();
     p
 }
+
+/// The `partgrasp` binary of this build, run from the repository root.
+pub fn partgrasp() -> std::process::Command {
+    let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_partgrasp"));
+    c.current_dir(env!("CARGO_MANIFEST_DIR"));
+    c
+}
