@@ -31,6 +31,9 @@ pub enum Error {
         element: String,
         message: String,
     },
+    /// A mesh file parsed badly or has nothing we can simulate.
+    #[error("{path}: {message}")]
+    Mesh { path: PathBuf, message: String },
     /// Inverse kinematics found no configuration reaching the target.
     #[error("IK did not converge after {tries} tries (best position error {position_error:.5} m, rotation error {rotation_error:.5} rad)")]
     NotConverged {

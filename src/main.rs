@@ -56,8 +56,11 @@ enum Command {
         #[arg(long, value_enum)]
         sensor: Option<SensorArg>,
     },
-    /// Run the physics validation scenes (closed-form predictions vs what the engine does) and print
-    /// the predicted/measured table. Exits non-zero if any check fails.
+    /// The object library: list, show (PNG colored by part), generate from the category generators.
+    Objects {
+        #[command(subcommand)]
+        command: ObjectsCommand,
+    },
     /// Re-run one finished episode of a run from its manifest and check that it reproduces the
     /// recorded result bit for bit (timings aside). Fails if any input file changed since the run.
     Replay {
@@ -97,6 +100,8 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Run the physics validation scenes (closed-form predictions vs what the engine does) and print
+    /// the predicted/measured table. Exits non-zero if any check fails.
     ValidatePhysics {
         /// Physics engine to validate.
         #[arg(long, value_enum, default_value = "rapier")]
@@ -113,6 +118,40 @@ enum Command {
         /// Print the checks as JSON.
         #[arg(long)]
         json: bool,
+    },
+}
+
+/// `partgrasp objects …`: the object library.
+#[derive(Subcommand)]
+enum ObjectsCommand {
+    /// List the objects in a folder: category, parts, mass and size.
+    List {
+        #[arg(long, default_value = "scenes/objects")]
+        dir: PathBuf,
+    },
+    /// Write a PNG of an object colored by part (three views), and print the color legend.
+    Show {
+        /// An object name (a file stem in --dir), or a path to an object TOML.
+        object: String,
+        #[arg(long, default_value = "scenes/objects")]
+        dir: PathBuf,
+        /// Output PNG (default: <object>.png).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Write object files from the category generators: the reference instance, or a seeded variant.
+    Generate {
+        /// Categories (default: all 20 reference objects).
+        names: Vec<String>,
+        /// Draw a variant with this seed instead of the reference instance.
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Output folder.
+        #[arg(long, default_value = "scenes/objects")]
+        out: PathBuf,
+        /// Write nothing; fail if a file in --out differs from what the generator makes.
+        #[arg(long)]
+        check: bool,
     },
 }
 
@@ -192,12 +231,7 @@ fn validate_physics(
     let layout =
         Layout::load(layout).with_context(|| format!("loading layout {}", layout.display()))?;
     let dir = objects.unwrap_or_else(|| PathBuf::from("scenes/objects"));
-    let mut paths: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .with_context(|| format!("listing {}", dir.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-        .collect();
-    paths.sort();
+    let paths = object_files(&dir)?;
     let objects = paths
         .iter()
         .map(|p| ObjectSpec::load(p).with_context(|| format!("loading object {}", p.display())))
@@ -219,6 +253,101 @@ fn validate_physics(
         anyhow::bail!("{failed} physics validation checks failed");
     }
     Ok(())
+}
+
+fn objects(command: ObjectsCommand) -> Result<()> {
+    use partgrasp::scene::library::{self, Variant};
+    match command {
+        ObjectsCommand::List { dir } => {
+            println!(
+                "| object | category | parts | mass (g) | size x × y × z (mm) |\n|---|---|---|---:|---|"
+            );
+            for path in object_files(&dir)? {
+                let o = ObjectSpec::load(&path)?;
+                let (lo, hi) = o.aabb(&o.rest_rotation);
+                let d = (hi - lo) * 1e3;
+                let parts: Vec<&str> = o.parts.iter().map(|p| p.name.as_str()).collect();
+                println!(
+                    "| {} | {} | {} | {:.0} | {:.0} × {:.0} × {:.0} |",
+                    o.name,
+                    o.category,
+                    parts.join(", "),
+                    o.mass() * 1e3,
+                    d.x,
+                    d.y,
+                    d.z
+                );
+            }
+            Ok(())
+        }
+        ObjectsCommand::Show { object, dir, out } => {
+            let path = if object.ends_with(".toml") {
+                PathBuf::from(&object)
+            } else {
+                dir.join(format!("{object}.toml"))
+            };
+            let o = ObjectSpec::load(&path)?;
+            let out = out.unwrap_or_else(|| PathBuf::from(format!("{}.png", o.name)));
+            let legend = partgrasp::scene::preview::write_part_png(&o, &out)?;
+            println!("wrote {}", out.display());
+            for (name, [r, g, b]) in legend {
+                println!("  #{r:02x}{g:02x}{b:02x}  {name}");
+            }
+            Ok(())
+        }
+        ObjectsCommand::Generate {
+            names,
+            seed,
+            out,
+            check,
+        } => {
+            let names: Vec<String> = if names.is_empty() {
+                library::catalog().map(|(n, ..)| n.to_string()).collect()
+            } else {
+                names
+            };
+            let variant = seed.map_or(Variant::Reference, Variant::Seed);
+            let mut stale = Vec::new();
+            for name in &names {
+                let g = library::generate(name, variant).with_context(|| {
+                    let known: Vec<&str> = library::catalog().map(|(n, ..)| n).collect();
+                    format!("no generator `{name}`; known: {}", known.join(", "))
+                })?;
+                let text = library::to_toml(name, variant, &g);
+                let path = out.join(format!("{name}.toml"));
+                if check {
+                    if std::fs::read_to_string(&path).ok().as_deref() != Some(text.as_str()) {
+                        stale.push(path.display().to_string());
+                    }
+                    continue;
+                }
+                // Built before writing: a generator bug fails here, not at the next run.
+                ObjectSpec::from_file(&g.file, &path)
+                    .with_context(|| format!("generated {name} does not load"))?;
+                std::fs::create_dir_all(&out)?;
+                std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
+                println!("wrote {}", path.display());
+            }
+            if !stale.is_empty() {
+                anyhow::bail!(
+                    "out of date with the generators (run `partgrasp objects generate`): {}",
+                    stale.join(", ")
+                );
+            }
+            Ok(())
+        }
+    }
+}
+
+/// The object TOML files in a folder, sorted.
+fn object_files(dir: &Path) -> Result<Vec<PathBuf>> {
+    let mut paths: Vec<PathBuf> = std::fs::read_dir(dir)
+        .with_context(|| format!("reading {}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    paths.sort();
+    Ok(paths)
 }
 
 /// The command-line options a run was started with (kept in its manifest for resume and replay).
@@ -623,6 +752,7 @@ fn main() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
         Command::Run(args) => run(*args),
+        Command::Objects { command } => objects(command),
         Command::ValidateSensor { seed, json } => validate_sensor(seed, json),
         Command::Report { run } => report_run(&run),
         Command::Replay { run, episode } => replay(&run, &episode),

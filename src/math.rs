@@ -19,6 +19,10 @@ pub struct PoseSpec {
 }
 
 impl PoseSpec {
+    pub fn is_identity(&self) -> bool {
+        self.xyz == [0.0; 3] && self.rpy == [0.0; 3]
+    }
+
     pub fn to_iso(&self) -> Iso {
         iso_from_xyz_rpy(self.xyz, self.rpy)
     }

@@ -72,6 +72,7 @@ pub fn box_object(name: &str, half_extents: Vector3<f64>, mass: f64, friction: f
         restitution: 0.0,
         rest_rotation: UnitQuaternion::identity(),
         source: PathBuf::from("<validation scene>"),
+        asset_files: Vec::new(),
     }
 }
 

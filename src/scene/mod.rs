@@ -1,300 +1,26 @@
 //! The scene: a table, one object made of named parts, and where the robot stands.
 //!
-//! Objects are TOML files (`scenes/objects/*.toml`); each part is a set of parry shapes with a mass and a
-//! material. The scene is described once here and compiled by each physics engine and by the camera.
+//! Objects are TOML files (`scenes/objects/*.toml`, see [`object`]), optionally importing a mesh
+//! ([`mesh`]); the reference objects come from per-category generators ([`library`]). The scene is
+//! described once here and compiled by each physics engine and by the camera.
+
+pub mod library;
+pub mod mesh;
+pub mod preview;
+mod object;
 
 use std::path::{Path, PathBuf};
 
-use nalgebra::{Point3, UnitQuaternion, Vector3};
+use nalgebra::{UnitQuaternion, Vector3};
 use parry3d::shape::SharedShape;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Deserialize;
 
+pub use object::{ObjectFile, ObjectSpec, Part, PartFile, ShapeSpec};
+
 use crate::error::{Error, Result};
-use crate::math::{pt_to_gvec, Iso, PoseSpec};
-
-/// One primitive of a part, in the object frame.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
-pub enum ShapeSpec {
-    Box {
-        half_extents: [f64; 3],
-        #[serde(default)]
-        pose: PoseSpec,
-    },
-    /// Axis along the pose's z.
-    Cylinder {
-        radius: f64,
-        half_height: f64,
-        #[serde(default)]
-        pose: PoseSpec,
-    },
-    /// Segment from `a` to `b`, object frame.
-    Capsule {
-        a: [f64; 3],
-        b: [f64; 3],
-        radius: f64,
-    },
-    Sphere {
-        radius: f64,
-        #[serde(default)]
-        center: [f64; 3],
-    },
-    ConvexHull {
-        points: Vec<[f64; 3]>,
-    },
-    TriangleMesh {
-        vertices: Vec<[f64; 3]>,
-        triangles: Vec<[u32; 3]>,
-    },
-}
-
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct PartFile {
-    name: String,
-    #[serde(default)]
-    synonyms: Vec<String>,
-    /// kg; give this or `density`.
-    mass: Option<f64>,
-    /// kg/m³.
-    density: Option<f64>,
-    friction: Option<f64>,
-    /// Near-infrared reflectance (0–1) the depth camera sees; defaults to the object's.
-    albedo: Option<f64>,
-    shapes: Vec<ShapeSpec>,
-}
-
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct ObjectFile {
-    name: String,
-    category: String,
-    #[serde(default)]
-    synonyms: Vec<String>,
-    /// Coulomb friction of the object's surfaces (a part may override it).
-    friction: f64,
-    #[serde(default)]
-    restitution: f64,
-    /// Near-infrared (850 nm) reflectance of the object's surfaces, 0–1 (a part may override it).
-    #[serde(default = "default_object_albedo")]
-    albedo: f64,
-    /// The object's resting orientation on the table (roll, pitch, yaw about the object frame).
-    #[serde(default)]
-    rest_rpy: [f64; 3],
-    parts: Vec<PartFile>,
-}
-
-/// A part: its name and synonyms (for prompts), its shapes (object frame) and material.
-#[derive(Debug, Clone)]
-pub struct Part {
-    pub name: String,
-    pub synonyms: Vec<String>,
-    pub shapes: Vec<(Iso, SharedShape)>,
-    pub mass: f64,
-    pub friction: f64,
-    /// Near-infrared reflectance, 0–1: what the D415's IR imagers see.
-    pub albedo: f64,
-}
-
-#[derive(Debug, Clone)]
-pub struct ObjectSpec {
-    pub name: String,
-    pub category: String,
-    pub synonyms: Vec<String>,
-    pub parts: Vec<Part>,
-    pub restitution: f64,
-    pub rest_rotation: UnitQuaternion<f64>,
-    pub source: PathBuf,
-}
-
-fn shape_from_spec(path: &Path, field: &str, s: &ShapeSpec) -> Result<(Iso, SharedShape)> {
-    let bad = |what: &str| Error::invalid(path, field, what.to_string());
-    let pos = |v: f64| v > 0.0 && v.is_finite();
-    let p3 = |a: &[f64; 3]| Point3::new(a[0], a[1], a[2]);
-    Ok(match s {
-        ShapeSpec::Box {
-            half_extents: h,
-            pose,
-        } => {
-            if !h.iter().all(|&v| pos(v)) {
-                return Err(bad("box half_extents must be three positive numbers"));
-            }
-            (
-                pose.to_iso(),
-                SharedShape::cuboid(h[0] as f32, h[1] as f32, h[2] as f32),
-            )
-        }
-        ShapeSpec::Cylinder {
-            radius,
-            half_height,
-            pose,
-        } => {
-            if !(pos(*radius) && pos(*half_height)) {
-                return Err(bad("cylinder radius and half_height must be positive"));
-            }
-            // parry's cylinder runs along y; ours along z.
-            let y_to_z = Iso::rotation(Vector3::x() * std::f64::consts::FRAC_PI_2);
-            (
-                pose.to_iso() * y_to_z,
-                SharedShape::cylinder(*half_height as f32, *radius as f32),
-            )
-        }
-        ShapeSpec::Capsule { a, b, radius } => {
-            if !pos(*radius) || p3(a) == p3(b) {
-                return Err(bad(
-                    "capsule needs a positive radius and distinct end points a, b",
-                ));
-            }
-            (
-                Iso::identity(),
-                SharedShape::capsule(pt_to_gvec(&p3(a)), pt_to_gvec(&p3(b)), *radius as f32),
-            )
-        }
-        ShapeSpec::Sphere { radius, center } => {
-            if !pos(*radius) {
-                return Err(bad("sphere radius must be positive"));
-            }
-            (
-                Iso::translation(center[0], center[1], center[2]),
-                SharedShape::ball(*radius as f32),
-            )
-        }
-        ShapeSpec::ConvexHull { points } => {
-            let pts: Vec<_> = points.iter().map(|p| pt_to_gvec(&p3(p))).collect();
-            let hull = SharedShape::convex_hull(&pts).ok_or_else(|| {
-                bad("convex_hull points must span a volume (≥ 4 non-coplanar points)")
-            })?;
-            (Iso::identity(), hull)
-        }
-        ShapeSpec::TriangleMesh {
-            vertices,
-            triangles,
-        } => {
-            if let Some(t) = triangles
-                .iter()
-                .find(|t| t.iter().any(|&i| i as usize >= vertices.len()))
-            {
-                return Err(bad(&format!(
-                    "triangle {t:?} indexes past the {} vertices",
-                    vertices.len()
-                )));
-            }
-            let verts: Vec<_> = vertices.iter().map(|p| pt_to_gvec(&p3(p))).collect();
-            let mesh = SharedShape::trimesh(verts, triangles.clone())
-                .map_err(|e| bad(&format!("triangle mesh is invalid: {e}")))?;
-            (Iso::identity(), mesh)
-        }
-    })
-}
-
-impl ObjectSpec {
-    pub fn load(path: &Path) -> Result<Self> {
-        let file: ObjectFile = crate::error::read_toml(path)?;
-        if file.parts.is_empty() {
-            return Err(Error::invalid(
-                path,
-                "parts",
-                "at least one [[parts]] table",
-            ));
-        }
-        if !(file.friction >= 0.0 && file.friction.is_finite()) {
-            return Err(Error::invalid(path, "friction", "a non-negative number"));
-        }
-        let mut parts = Vec::new();
-        for (i, p) in file.parts.iter().enumerate() {
-            let field = |f: &str| format!("parts[{i}].{f}");
-            if p.shapes.is_empty() {
-                return Err(Error::invalid(path, field("shapes"), "at least one shape"));
-            }
-            if parts
-                .iter()
-                .any(|q: &Part| q.name.eq_ignore_ascii_case(&p.name))
-            {
-                return Err(Error::invalid(
-                    path,
-                    field("name"),
-                    format!("a unique part name (`{}` repeats)", p.name),
-                ));
-            }
-            let shapes = p
-                .shapes
-                .iter()
-                .enumerate()
-                .map(|(k, s)| shape_from_spec(path, &field(&format!("shapes[{k}]")), s))
-                .collect::<Result<Vec<_>>>()?;
-            let volume: f64 = shapes
-                .iter()
-                .map(|(_, s)| s.mass_properties(1.0).mass() as f64)
-                .sum();
-            let albedo = p.albedo.unwrap_or(file.albedo);
-            if !(0.0..=1.0).contains(&albedo) {
-                return Err(Error::invalid(
-                    path,
-                    field("albedo"),
-                    "a reflectance between 0 and 1",
-                ));
-            }
-            let mass = match (p.mass, p.density) {
-                (Some(m), None) if m > 0.0 => m,
-                (None, Some(d)) if d > 0.0 => d * volume,
-                _ => {
-                    return Err(Error::invalid(
-                        path,
-                        field("mass"),
-                        "exactly one of a positive `mass` (kg) or `density` (kg/m³)",
-                    ))
-                }
-            };
-            parts.push(Part {
-                name: p.name.clone(),
-                synonyms: p.synonyms.clone(),
-                shapes,
-                mass,
-                friction: p.friction.unwrap_or(file.friction),
-                albedo,
-            });
-        }
-        Ok(ObjectSpec {
-            name: file.name,
-            category: file.category,
-            synonyms: file.synonyms,
-            parts,
-            restitution: file.restitution,
-            rest_rotation: UnitQuaternion::from_euler_angles(
-                file.rest_rpy[0],
-                file.rest_rpy[1],
-                file.rest_rpy[2],
-            ),
-            source: path.to_path_buf(),
-        })
-    }
-
-    pub fn mass(&self) -> f64 {
-        self.parts.iter().map(|p| p.mass).sum()
-    }
-
-    pub fn part_index(&self, name: &str) -> Option<usize> {
-        self.parts
-            .iter()
-            .position(|p| p.name.eq_ignore_ascii_case(name))
-    }
-
-    /// Lowest z of the object's shapes when posed by `rotation` about its origin.
-    pub fn lowest_z(&self, rotation: &UnitQuaternion<f64>) -> f64 {
-        let pose = Iso::from_parts(Default::default(), *rotation);
-        self.parts
-            .iter()
-            .flat_map(|p| p.shapes.iter())
-            .map(|(local, s)| {
-                s.compute_aabb(&crate::math::to_pose(&(pose * local)))
-                    .mins
-                    .z as f64
-            })
-            .fold(f64::INFINITY, f64::min)
-    }
-}
+use crate::math::{Iso, PoseSpec};
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -313,11 +39,6 @@ pub struct TableSpec {
 
 /// Light laminate (assumed; the D415 reads such tops well).
 fn default_table_albedo() -> f64 {
-    0.5
-}
-
-/// Household ceramics and plastics at 850 nm: mid-grey (assumed).
-fn default_object_albedo() -> f64 {
     0.5
 }
 

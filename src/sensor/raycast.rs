@@ -73,12 +73,67 @@ struct Item {
     pose: Pose,
     shape: SharedShape,
     surface: Surface,
+    /// Face planes (local normal, offset) of a convex polyhedron, for an exact clipping cast; empty for
+    /// other shapes. parry's GJK-based polyhedron cast left hair-like misses and stray hits along
+    /// the facet edges of lathe-built objects (a bottle's shoulder, a bucket's rim).
+    planes: Vec<(GVec, f32)>,
+}
+
+fn face_planes(shape: &SharedShape) -> Vec<(GVec, f32)> {
+    let Some(poly) = shape.as_convex_polyhedron() else {
+        return Vec::new();
+    };
+    let (points, adj) = (poly.points(), poly.vertices_adj_to_face());
+    poly.faces()
+        .iter()
+        .map(|f| {
+            let p = points[adj[f.first_vertex_or_edge as usize] as usize];
+            (f.normal, f.normal.dot(p))
+        })
+        .collect()
+}
+
+/// Ray (local frame) against the intersection of half-spaces n·x ≤ d (Cyrus–Beck clipping): the entry
+/// time and the entered face's normal; t = 0 when the origin is inside (solid).
+fn ray_planes(ray: &Ray, planes: &[(GVec, f32)], max_t: f32) -> Option<(f32, GVec)> {
+    let (mut t_in, mut t_out) = (0.0f32, max_t);
+    let mut normal = GVec::ZERO;
+    for &(n, d) in planes {
+        let denom = n.dot(ray.dir);
+        let dist = d - n.dot(ray.origin);
+        if denom.abs() < 1e-12 {
+            if dist < 0.0 {
+                return None;
+            }
+            continue;
+        }
+        let t = dist / denom;
+        if denom < 0.0 {
+            if t > t_in {
+                t_in = t;
+                normal = n;
+            }
+        } else if t < t_out {
+            t_out = t;
+        }
+        if t_in > t_out {
+            return None;
+        }
+    }
+    if normal == GVec::ZERO {
+        // Inside: report the exit face's side as the normal does not matter for t = 0.
+        return Some((0.0, -ray.dir.normalize_or_zero()));
+    }
+    Some((t_in, normal))
 }
 
 impl Item {
     /// Ray parameter of the first hit (solid: 0 when the ray starts inside).
     #[inline]
     fn cast(&self, ray: &Ray, max_t: f32) -> Option<f32> {
+        if !self.planes.is_empty() {
+            return ray_planes(&ray.inverse_transform_by(&self.pose), &self.planes, max_t).map(|h| h.0);
+        }
         match self.shape.as_cylinder() {
             Some(c) => ray_cylinder(&ray.inverse_transform_by(&self.pose), c, max_t).map(|h| h.0),
             None => self.shape.cast_ray(&self.pose, ray, max_t, true),
@@ -90,6 +145,10 @@ impl Item {
     fn cast_with_normal(&self, ray: &Ray, max_t: f32) -> Option<(f32, GVec)> {
         if let Some(c) = self.shape.as_cylinder() {
             return ray_cylinder(&ray.inverse_transform_by(&self.pose), c, max_t)
+                .map(|h| (h.0, self.pose.rotation * h.1));
+        }
+        if !self.planes.is_empty() {
+            return ray_planes(&ray.inverse_transform_by(&self.pose), &self.planes, max_t)
                 .map(|h| (h.0, self.pose.rotation * h.1));
         }
         if let Some(b) = self.shape.as_cuboid() {
@@ -243,6 +302,7 @@ impl SceneGeometry {
             .into_iter()
             .map(|(pose, shape, surface)| Item {
                 pose: to_pose(&pose),
+                planes: face_planes(&shape),
                 shape,
                 surface,
             })
