@@ -177,7 +177,12 @@ pub struct EpisodeRecord {
     pub grasp_pose: Option<[f64; 7]>,
     /// The object's pose when the camera captured it, as [x, y, z, qx, qy, qz, qw].
     pub object_pose: Option<[f64; 7]>,
+    /// Rise of the grasped point (the object point between the pads when the hold began) from capture
+    /// to the end of the hold.
     pub object_rise_m: f64,
+    /// The object's lowest point above the table at the end of the hold.
+    #[serde(default)]
+    pub object_clearance_m: f64,
     pub hold_slip_m: f64,
     pub approach_push_m: f64,
     /// Physics invariants measured during the episode (penetration, grip force, tracking, hold speed).
@@ -227,6 +232,7 @@ impl EpisodeRecord {
             object_pose: None,
             object_rise_m: 0.0,
             hold_slip_m: 0.0,
+            object_clearance_m: 0.0,
             approach_push_m: 0.0,
             invariants: PhysicsInvariants::default(),
             hold_contacts_on_part: 0,
@@ -863,7 +869,11 @@ fn observe_and_grasp(
         Fingers::Hold(0.0),
         |_| {},
     )?;
-    let tcp_from_object_start = ex.world_from_tcp().inverse() * ex.engine.object_pose();
+    // Slip is measured at the grasped point: the object point at the TCP (between the pads) when the
+    // hold begins, followed in the hand frame. The object's origin would also count a pendulum swing
+    // about a firmly held bail or arch (a basket hanging from its handle) as slip.
+    let object_from_tcp = ex.engine.object_pose().inverse() * ex.world_from_tcp();
+    let grasped_point = Point3::from(object_from_tcp.translation.vector);
     let mut slip: f64 = 0.0;
     let mut contacts = Vec::new();
     let mut k = 0usize;
@@ -871,15 +881,13 @@ fn observe_and_grasp(
     let sample_dt = sample_every as f64 * ex.engine.dt();
     let mut grip = Vec::new();
     let mut speed: Option<f64> = None;
-    let mut last = tcp_from_object_start.translation.vector;
+    let mut last = Vector3::zeros();
     ex.phase = "hold";
     ex.pause(motion.hold, |e| {
         k += 1;
         if k.is_multiple_of(sample_every) {
-            let now = (e.world_from_tcp().inverse() * e.engine.object_pose())
-                .translation
-                .vector;
-            let moved = (now - tcp_from_object_start.translation.vector).norm();
+            let now = (e.world_from_tcp().inverse() * e.engine.object_pose() * grasped_point).coords;
+            let moved = now.norm();
             slip = slip.max(moved);
             // Speed relative to the hand while the object still counts as held: a real slip out
             // of the hand is scored `slipped`, not an invariant violation.
@@ -899,8 +907,11 @@ fn observe_and_grasp(
     ex.max_hold_relative_speed = speed;
     rec.execute_ms = ms(t);
 
+    let object_end = ex.engine.object_pose();
     let trace = ExecutionTrace {
-        rise_end: ex.engine.object_pose().translation.z - object_at_capture.translation.z,
+        rise_end: (object_end * grasped_point).z - (object_at_capture * grasped_point).z,
+        clearance_end: object_end.translation.z + object.aabb(&object_end.rotation).0.z
+            - table_height,
         hold_slip: slip,
         approach_push: push,
         hold_contacts: contacts,
@@ -910,6 +921,7 @@ fn observe_and_grasp(
     rec.on_part = verdict.on_part;
     rec.success = verdict.failure.is_none();
     rec.object_rise_m = round6(trace.rise_end);
+    rec.object_clearance_m = round6(trace.clearance_end);
     rec.hold_slip_m = round6(trace.hold_slip);
     rec.approach_push_m = round6(trace.approach_push);
     rec.hold_contacts_on_part = trace
@@ -934,8 +946,9 @@ fn observe_and_grasp(
             }
             FailureReason::Collision => format!("approach pushed the object {:.1} mm", push * 1e3),
             _ => format!(
-                "object rose {:.1} mm, slipped {:.1} mm in hand",
+                "grasped point rose {:.1} mm, object {:.1} mm clear of the table, slipped {:.1} mm in hand",
                 trace.rise_end * 1e3,
+                trace.clearance_end * 1e3,
                 trace.hold_slip * 1e3
             ),
         };

@@ -467,13 +467,24 @@ fn manifest_thresholds(run: &Path) -> partgrasp::scenario::ScenarioThresholds {
         .unwrap_or_default()
 }
 
+/// The robots the run's scenario named but could not run, from its manifest.
+fn manifest_unavailable(run: &Path) -> Vec<partgrasp::scenario::UnavailableRobot> {
+    std::fs::read_to_string(run.join("manifest.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|m| serde_json::from_value(m["unavailable_robots"].clone()).ok())
+        .unwrap_or_default()
+}
+
 /// A run directory's report (rebuilt from its episodes), or a report.json as written.
 fn load_report(path: &Path) -> Result<report::Report> {
     if path.is_dir() {
         let episodes = path.join("episodes.jsonl");
         let records = report::read_episodes(&episodes)
             .with_context(|| format!("reading {}", episodes.display()))?;
-        Ok(report::Report::new(&records).with_thresholds(manifest_thresholds(path)))
+        Ok(report::Report::new(&records)
+            .with_thresholds(manifest_thresholds(path))
+            .with_unavailable(manifest_unavailable(path)))
     } else {
         report::Report::load(path).with_context(|| format!("reading {}", path.display()))
     }
@@ -483,7 +494,9 @@ fn report_run(run: &Path) -> Result<()> {
     let episodes = run.join("episodes.jsonl");
     let records = report::read_episodes(&episodes)
         .with_context(|| format!("reading {}", episodes.display()))?;
-    let summary = report::Report::new(&records).with_thresholds(manifest_thresholds(run));
+    let summary = report::Report::new(&records)
+        .with_thresholds(manifest_thresholds(run))
+        .with_unavailable(manifest_unavailable(run));
     summary.write(run, &records)?;
     print!("{}", summary.table());
     println!(
@@ -628,6 +641,7 @@ fn write_manifest(
         "scenario_hash": format!("{:016x}", scenario.file_hash),
         "seed": scenario.seed,
         "thresholds": scenario.thresholds,
+        "unavailable_robots": scenario.unavailable_robots,
         "asset_hashes": scenario.asset_hashes()?,
         "partgrasp_version": env!("CARGO_PKG_VERSION"),
         "threads": threads,
@@ -703,6 +717,12 @@ fn run(args: RunArgs) -> Result<()> {
             options,
         )?;
     }
+    for u in &scenario.unavailable_robots {
+        eprintln!(
+            "warning: robot {} is not available yet ({}); its episodes are not run",
+            u.robot, u.reason
+        );
+    }
     if captures {
         scenario.settings.capture_dir = Some(dir.join("captures"));
     }
@@ -736,7 +756,9 @@ fn run(args: RunArgs) -> Result<()> {
         scenario.run(&episodes, on_done)?
     };
     bar.finish_and_clear();
-    let summary = report::Report::new(&records).with_thresholds(scenario.thresholds);
+    let summary = report::Report::new(&records)
+        .with_thresholds(scenario.thresholds)
+        .with_unavailable(scenario.unavailable_robots.clone());
     summary.write(&dir, &records)?;
     if json {
         println!("{}", serde_json::to_string_pretty(&summary.objects)?);

@@ -97,6 +97,22 @@ pub struct Scenario {
     /// xxh3 of the scenario file's bytes.
     pub file_hash: u64,
     pub thresholds: ScenarioThresholds,
+    /// Robots the scenario names whose folder says `status = "planned"`: reported, not silently skipped.
+    pub unavailable_robots: Vec<UnavailableRobot>,
+}
+
+/// A robot a scenario asks for that is not simulated yet.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct UnavailableRobot {
+    pub robot: String,
+    pub reason: String,
+}
+
+/// The two keys of a placeholder `robot.toml` (every other key is the robot's, read by `Robot::load`).
+#[derive(Deserialize)]
+struct RobotStatus {
+    status: Option<String>,
+    reason: Option<String>,
 }
 
 /// Stable 64-bit seed from a tuple of fields (xxh3 of their bytes, `\0`-separated).
@@ -186,9 +202,11 @@ impl Scenario {
             objects.insert(entry.name.clone(), object);
         }
         let mut rigs = BTreeMap::new();
+        let mut unavailable_robots = Vec::new();
         for (i, name) in file.robots.iter().enumerate() {
             let robot_dir = dir.join(&file.robots_dir).join(name);
-            if !robot_dir.join("robot.toml").exists() {
+            let robot_toml = robot_dir.join("robot.toml");
+            if !robot_toml.exists() {
                 return Err(Error::invalid(
                     path,
                     format!("robots[{i}]"),
@@ -197,6 +215,26 @@ impl Scenario {
                         robot_dir.display()
                     ),
                 ));
+            }
+            let status: RobotStatus = crate::error::read_toml(&robot_toml)?;
+            match status.status.as_deref() {
+                None | Some("available") => {}
+                Some("planned") => {
+                    unavailable_robots.push(UnavailableRobot {
+                        robot: name.clone(),
+                        reason: status
+                            .reason
+                            .unwrap_or_else(|| "not available yet".to_string()),
+                    });
+                    continue;
+                }
+                Some(other) => {
+                    return Err(Error::invalid(
+                        &robot_toml,
+                        "status",
+                        format!("`available` or `planned`, not `{other}`"),
+                    ))
+                }
             }
             rigs.insert(
                 name.clone(),
@@ -207,7 +245,7 @@ impl Scenario {
         let seed = file.seed.to_string();
         for entry in &file.objects {
             let object = &objects[&entry.name];
-            for robot in &file.robots {
+            for robot in file.robots.iter().filter(|r| rigs.contains_key(*r)) {
                 for form in &file.prompt_forms {
                     for placement in 0..file.placements {
                         let p = placement.to_string();
@@ -252,6 +290,7 @@ impl Scenario {
             specs,
             file_hash: xxh3_64(text.as_bytes()),
             thresholds: file.thresholds,
+            unavailable_robots,
         })
     }
 

@@ -62,9 +62,14 @@ pub fn segmentation_iou(mask: &PartMask, truth: &GroundTruth, target_part: usize
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct ScoreSettings {
-    /// The object must rise at least this much (m) and still be that high at the end of the hold.
+    /// The grasped point (the object point between the pads) must rise at least this much (m) and
+    /// still be that high at the end of the hold.
     pub min_rise: f64,
-    /// Largest displacement of the object relative to the TCP during the hold that still counts as held (m).
+    /// At the end of the hold the whole object must be this far above the table (m): a pan lifted by
+    /// its handle tip while its body still rests on the table is not lifted.
+    pub min_clearance: f64,
+    /// Largest displacement, relative to the TCP, of the object point that was between the pads when the
+    /// hold began, that still counts as held (m).
     pub max_hold_slip: f64,
     /// Object displacement before the fingers close beyond which the approach knocked it (m).
     pub max_approach_push: f64,
@@ -74,6 +79,7 @@ impl Default for ScoreSettings {
     fn default() -> Self {
         ScoreSettings {
             min_rise: 0.10,
+            min_clearance: 0.02,
             max_hold_slip: 0.02,
             max_approach_push: 0.02,
         }
@@ -83,8 +89,10 @@ impl Default for ScoreSettings {
 /// What physics showed during execution.
 #[derive(Debug, Clone, Default)]
 pub struct ExecutionTrace {
-    /// Object rise at the end of the hold (m).
+    /// Rise of the grasped point at the end of the hold (m).
     pub rise_end: f64,
+    /// Height of the object's lowest point above the table at the end of the hold (m).
+    pub clearance_end: f64,
     /// Largest object displacement in the TCP frame over the hold (m).
     pub hold_slip: f64,
     /// Object displacement between capture and closing the fingers (m).
@@ -108,7 +116,9 @@ pub fn judge(
     finger_links: &[usize],
     settings: &ScoreSettings,
 ) -> Verdict {
-    let lifted = trace.rise_end >= settings.min_rise && trace.hold_slip <= settings.max_hold_slip;
+    let lifted = trace.rise_end >= settings.min_rise
+        && trace.clearance_end >= settings.min_clearance
+        && trace.hold_slip <= settings.max_hold_slip;
     let off_part = trace.hold_contacts.iter().any(|c| c.part != target_part);
     let fingers_on_part = finger_links
         .iter()
@@ -163,6 +173,7 @@ mod tests {
     fn lift_with_both_fingers_on_part_succeeds() {
         let t = ExecutionTrace {
             rise_end: 0.15,
+            clearance_end: 0.1,
             hold_contacts: vec![contact(10, 1), contact(11, 1)],
             ..Default::default()
         };
@@ -181,6 +192,7 @@ mod tests {
     fn one_finger_off_part_is_wrong_part() {
         let t = ExecutionTrace {
             rise_end: 0.15,
+            clearance_end: 0.1,
             hold_contacts: vec![contact(10, 1), contact(11, 0)],
             ..Default::default()
         };
@@ -195,12 +207,27 @@ mod tests {
         // ManiSkill #1120: "is_grasping" on mere touch. One finger on the part is not a grasp.
         let t = ExecutionTrace {
             rise_end: 0.15,
+            clearance_end: 0.1,
             hold_contacts: vec![contact(10, 1)],
             ..Default::default()
         };
         let v = judge(&t, 1, &[10, 11], &ScoreSettings::default());
         assert!(!v.on_part);
         assert!(v.failure.is_some());
+    }
+
+    #[test]
+    fn pan_pivoting_on_its_rim_is_not_lifted() {
+        // The handle tip rose 15 cm, but the pan's rim never left the table.
+        let t = ExecutionTrace {
+            rise_end: 0.15,
+            clearance_end: 0.0,
+            hold_contacts: vec![contact(10, 1), contact(11, 1)],
+            ..Default::default()
+        };
+        let v = judge(&t, 1, &[10, 11], &ScoreSettings::default());
+        assert!(!v.lifted);
+        assert_eq!(v.failure, Some(FailureReason::Slipped));
     }
 
     #[test]

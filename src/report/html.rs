@@ -209,6 +209,9 @@ pub fn page(report: &Report, records: &[EpisodeRecord]) -> String {
         esc(&report.headline),
         esc(&report.outcome_line())
     );
+    for line in report.not_run_lines() {
+        let _ = write!(s, "<p><b>{}</b></p>", esc(&line));
+    }
     s.push_str(
         "<table><tr><th>object</th><th>part</th><th>robot</th><th>episodes</th><th>success</th>\
          <th>95 % interval</th><th>seg IoU</th><th>seg acc@0.5</th><th>sim faults</th><th>failures</th></tr>",

@@ -149,6 +149,9 @@ pub struct Report {
     /// The scenario's `[thresholds]`, which `compare` applies to this run as a candidate.
     #[serde(default)]
     pub thresholds: crate::scenario::ScenarioThresholds,
+    /// Robots the scenario named that could not run yet (from the run's manifest).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub unavailable_robots: Vec<crate::scenario::UnavailableRobot>,
 }
 
 impl Report {
@@ -176,7 +179,22 @@ impl Report {
             ),
             objects: summarize(records),
             thresholds: Default::default(),
+            unavailable_robots: Vec::new(),
         }
+    }
+
+    /// The same report, noting robots that did not run.
+    pub fn with_unavailable(mut self, robots: Vec<crate::scenario::UnavailableRobot>) -> Self {
+        self.unavailable_robots = robots;
+        self
+    }
+
+    /// "Not run: robot (reason)" lines, one per unavailable robot.
+    pub fn not_run_lines(&self) -> Vec<String> {
+        self.unavailable_robots
+            .iter()
+            .map(|u| format!("Not run: robot {} ({})", u.robot, u.reason))
+            .collect()
     }
 
     /// The same report, holding the scenario's thresholds.
@@ -217,6 +235,9 @@ impl Report {
             self.mean_seg_iou
                 .map_or("-".to_string(), |v| format!("{v:.3}"))
         );
+        for line in self.not_run_lines() {
+            let _ = writeln!(s, "{line}");
+        }
         s
     }
 
@@ -238,6 +259,9 @@ impl Report {
         let mut s = String::new();
         let _ = writeln!(s, "# partgrasp report: {}\n", self.scenario);
         let _ = writeln!(s, "**{}**\n", self.headline);
+        for line in self.not_run_lines() {
+            let _ = writeln!(s, "> {line}\n");
+        }
         let _ = writeln!(s, "{}\n", self.outcome_line());
         let _ = writeln!(
             s,

@@ -30,8 +30,10 @@ fn strip_article(s: &str) -> &str {
     s
 }
 
+/// Lower case, single spaces; `_` reads as a space, so object file names (`power_drill`) match prose.
 fn normalize(s: &str) -> String {
-    s.split_whitespace()
+    s.replace('_', " ")
+        .split_whitespace()
         .collect::<Vec<_>>()
         .join(" ")
         .to_lowercase()
