@@ -862,6 +862,12 @@ fn observe_and_grasp(
         |_| {},
     )?;
     ex.pause(motion.close_pause, |_| {})?;
+    // Lift and slip are measured at the grasped point: the object point at the TCP (between the pads)
+    // once the fingers have closed, followed through lift and hold. The object's origin would count a
+    // pendulum swing about a firmly held bail (a basket hanging from its handle) as slip; a missed
+    // grasp leaves the point on the table while the hand rises, which reads as slip and no rise.
+    let object_from_tcp = ex.engine.object_pose().inverse() * ex.world_from_tcp();
+    let grasped_point = Point3::from(object_from_tcp.translation.vector);
     ex.phase = "lift";
     ex.follow(
         &plan.lift,
@@ -869,11 +875,6 @@ fn observe_and_grasp(
         Fingers::Hold(0.0),
         |_| {},
     )?;
-    // Slip is measured at the grasped point: the object point at the TCP (between the pads) when the
-    // hold begins, followed in the hand frame. The object's origin would also count a pendulum swing
-    // about a firmly held bail or arch (a basket hanging from its handle) as slip.
-    let object_from_tcp = ex.engine.object_pose().inverse() * ex.world_from_tcp();
-    let grasped_point = Point3::from(object_from_tcp.translation.vector);
     let mut slip: f64 = 0.0;
     let mut contacts = Vec::new();
     let mut k = 0usize;

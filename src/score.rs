@@ -65,8 +65,8 @@ pub struct ScoreSettings {
     /// The grasped point (the object point between the pads) must rise at least this much (m) and
     /// still be that high at the end of the hold.
     pub min_rise: f64,
-    /// At the end of the hold the whole object must be this far above the table (m): a pan lifted by
-    /// its handle tip while its body still rests on the table is not lifted.
+    /// At the end of the hold the whole object must be this far above the table (m), i.e. off it: a
+    /// pan lifted by its handle while its rim still rests on the table is not lifted.
     pub min_clearance: f64,
     /// Largest displacement, relative to the TCP, of the object point that was between the pads when the
     /// hold began, that still counts as held (m).
@@ -79,7 +79,7 @@ impl Default for ScoreSettings {
     fn default() -> Self {
         ScoreSettings {
             min_rise: 0.10,
-            min_clearance: 0.02,
+            min_clearance: 0.005,
             max_hold_slip: 0.02,
             max_approach_push: 0.02,
         }

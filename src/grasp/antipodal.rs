@@ -24,7 +24,10 @@ pub struct AntipodalSettings {
     pub samples: usize,
     /// Rotations of the approach about the closing axis, away from top-down (rad).
     pub approach_angles: Vec<f64>,
-    /// How far past the contact midpoint the TCP may go along the approach (m).
+    /// How far past the contact midpoint the TCP may go along the approach (m). Negative depths stop
+    /// the TCP short, so the contacts sit on the pad's lower part, towards the fingertip: the only way
+    /// to pinch a part lying flat on the table (a 16 mm toothbrush handle) without the fingertips
+    /// meeting the table.
     pub depths: Vec<f64>,
     /// Extra opening on each side beyond the contact distance (m).
     pub clearance: f64,
@@ -59,7 +62,7 @@ impl Default for AntipodalSettings {
             friction: 0.8,
             samples: 300,
             approach_angles: vec![0.0, 0.35, -0.35, 0.7, -0.7, 1.05, -1.05, 1.4, -1.4],
-            depths: vec![0.0, 0.008, 0.016],
+            depths: vec![-0.008, -0.004, 0.0, 0.008, 0.016],
             clearance: 0.012,
             approach_distance: 0.10,
             collision_margin: 0.002,
@@ -338,7 +341,10 @@ impl GraspGenerator for AntipodalGenerator {
                             + 0.6 * vertical
                             + 0.6 * level
                             + s.coverage_weight * coverage
-                            - 2.0 * off_center;
+                            - 2.0 * off_center
+                            // Contacts at the pad's lower edge only when nothing better exists: a round
+                            // bar pinched there is squeezed out from between the pads.
+                            - 40.0 * (-depth).max(0.0);
                         out.push(GraspCandidate {
                             world_from_tcp,
                             width,

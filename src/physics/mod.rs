@@ -39,7 +39,10 @@ pub struct PhysicsSettings {
     /// sink ~25 mm into an object while a lift still "passed"; 300 Hz / 1.0 gave 0.1–0.4 mm penetration.
     pub contact_natural_frequency: f64,
     pub contact_damping_ratio: f64,
-    /// Solver iterations per step (rapier default 4; 8 made no measurable difference).
+    /// Solver iterations per step (rapier default 4). More made no difference to holds in the box and
+    /// cylinder lifts of dependencies.md, but on grasp20 (200 episodes) 4 → 8 → 12 iterations took
+    /// pad-into-handle penetrations over 3 mm from 9 to 6 to 6 episodes and successes from 162 to 166
+    /// to 180, for 1.4× and 1.7× the wall time.
     pub solver_iterations: usize,
     /// Contact recycling freezes contact points (reported `dist` 0 while a pad was 15–25 mm inside), so
     /// it stays off: we read contacts to score grasps.
@@ -56,7 +59,7 @@ impl Default for PhysicsSettings {
             dt: 1.0 / 500.0,
             contact_natural_frequency: 300.0,
             contact_damping_ratio: 1.0,
-            solver_iterations: 4,
+            solver_iterations: 12,
             contact_recycling: false,
             gravity: 9.81,
             robot_friction: 1.0,

@@ -178,7 +178,7 @@ type Generator = fn(&mut Draw) -> ObjectFile;
 /// The 20 reference categories: (object name, target part, generator, about).
 const CATALOG: &[(&str, &str, Generator, &str)] = &[
     ("mug", "handle", mug, "350 ml ceramic coffee mug"),
-    ("teapot", "handle", teapot, "0.5 l ceramic teapot"),
+    ("teapot", "handle", teapot, "0.5 l porcelain teapot"),
     ("kettle", "handle", kettle, "1.5 l stovetop kettle, arched top handle"),
     ("saucepan", "handle", saucepan, "16 cm aluminium saucepan"),
     ("frying_pan", "handle", frying_pan, "20 cm aluminium frying pan"),
@@ -191,7 +191,7 @@ const CATALOG: &[(&str, &str, Generator, &str)] = &[
     ("toothbrush", "handle", toothbrush, "manual toothbrush lying on its back"),
     ("bottle", "cap", bottle, "500 ml PET bottle, 300 ml of water in it"),
     ("pot_lid", "knob", pot_lid, "20 cm glass saucepan lid"),
-    ("power_drill", "handle", power_drill, "18 V cordless drill standing on its battery"),
+    ("power_drill", "handle", power_drill, "18 V cordless drill lying on its side"),
     ("bucket", "handle", bucket, "2 l plastic pail with a wire bail and grip"),
     ("umbrella", "handle", umbrella, "folded compact umbrella lying"),
     ("basket", "handle", basket, "small wicker basket with an arched handle"),
@@ -242,58 +242,48 @@ pub fn to_toml(category: &str, variant: Variant, g: &Generated) -> String {
     )
 }
 
-/// Shifts every shape so the object's x/y footprint (of its shape anchors) is centred on the origin:
-/// the placement sampler then puts the middle of a long object, not its end, at the workspace centre.
+/// Shifts every shape so the object's x/y footprint (of its shape anchors, in its resting pose) is
+/// centred on the origin: the placement sampler then puts the middle of a long object, not its end,
+/// at the workspace centre.
 fn center_footprint(file: &mut ObjectFile) {
+    let [r, p, y] = file.rest_rpy;
+    let rest = UnitQuaternion::from_euler_angles(r, p, y);
     let mut lo = [f64::INFINITY; 2];
     let mut hi = [f64::NEG_INFINITY; 2];
-    let mut see = |p: &[f64; 3]| {
-        for k in 0..2 {
-            lo[k] = lo[k].min(p[k]);
-            hi[k] = hi[k].max(p[k]);
-        }
-    };
-    for s in file.parts.iter().flat_map(|p| p.shapes.iter()) {
-        match s {
-            ShapeSpec::Box { pose, .. }
-            | ShapeSpec::Cylinder { pose, .. }
-            | ShapeSpec::Lathe { pose, .. }
-            | ShapeSpec::Extrusion { pose, .. } => see(&pose.xyz),
-            ShapeSpec::Capsule { a, b, .. } => {
-                see(a);
-                see(b)
+    for s in file.parts.iter_mut().flat_map(|p| p.shapes.iter_mut()) {
+        for a in anchors(s) {
+            let w = rest * Vector3::from(*a);
+            for k in 0..2 {
+                lo[k] = lo[k].min(w[k]);
+                hi[k] = hi[k].max(w[k]);
             }
-            ShapeSpec::Sphere { center, .. } => see(center),
-            ShapeSpec::Tube { points, .. } | ShapeSpec::ConvexHull { points } => {
-                points.iter().for_each(&mut see)
-            }
-            ShapeSpec::TriangleMesh { vertices, .. } => vertices.iter().for_each(&mut see),
         }
     }
-    let d = [r4(-(lo[0] + hi[0]) / 2.0), r4(-(lo[1] + hi[1]) / 2.0)];
-    if d == [0.0, 0.0] || !d.iter().all(|v| v.is_finite()) {
+    let shift_world = Vector3::new(-(lo[0] + hi[0]) / 2.0, -(lo[1] + hi[1]) / 2.0, 0.0);
+    if !shift_world.iter().all(|v| v.is_finite()) || shift_world.norm() < 1e-5 {
         return;
     }
-    let mv = |p: &mut [f64; 3]| {
-        p[0] = r4(p[0] + d[0]);
-        p[1] = r4(p[1] + d[1]);
-    };
+    let d = rest.inverse() * shift_world;
     for s in file.parts.iter_mut().flat_map(|p| p.shapes.iter_mut()) {
-        match s {
-            ShapeSpec::Box { pose, .. }
-            | ShapeSpec::Cylinder { pose, .. }
-            | ShapeSpec::Lathe { pose, .. }
-            | ShapeSpec::Extrusion { pose, .. } => mv(&mut pose.xyz),
-            ShapeSpec::Capsule { a, b, .. } => {
-                mv(a);
-                mv(b)
-            }
-            ShapeSpec::Sphere { center, .. } => mv(center),
-            ShapeSpec::Tube { points, .. } | ShapeSpec::ConvexHull { points } => {
-                points.iter_mut().for_each(mv)
-            }
-            ShapeSpec::TriangleMesh { vertices, .. } => vertices.iter_mut().for_each(mv),
+        for a in anchors(s) {
+            *a = v3([a[0] + d.x, a[1] + d.y, a[2] + d.z]);
         }
+    }
+}
+
+/// The points that place a shape in the object frame (pose origins, end points, vertices).
+fn anchors(s: &mut ShapeSpec) -> Vec<&mut [f64; 3]> {
+    match s {
+        ShapeSpec::Box { pose, .. }
+        | ShapeSpec::Cylinder { pose, .. }
+        | ShapeSpec::Lathe { pose, .. }
+        | ShapeSpec::Extrusion { pose, .. } => vec![&mut pose.xyz],
+        ShapeSpec::Capsule { a, b, .. } => vec![a, b],
+        ShapeSpec::Sphere { center, .. } => vec![center],
+        ShapeSpec::Tube { points, .. } | ShapeSpec::ConvexHull { points } => {
+            points.iter_mut().collect()
+        }
+        ShapeSpec::TriangleMesh { vertices, .. } => vertices.iter_mut().collect(),
     }
 }
 
@@ -333,10 +323,10 @@ fn mug(d: &mut Draw) -> ObjectFile {
     )
 }
 
-/// Small ceramic teapot: bulbous body 136 mm wide, 0.54 kg with lid, side loop handle, spout.
+/// Small porcelain teapot: bulbous body 136 mm wide, 0.41 kg with lid, 20 mm loop handle, spout.
 fn teapot(d: &mut Draw) -> ObjectFile {
     let s = d.p("scale", 0.9, 1.0, 1.12);
-    let hr = d.p("handle_section_radius", 0.007, 0.008, 0.010);
+    let hr = d.p("handle_section_radius", 0.008, 0.01, 0.012);
     let body = [
         [0.045, 0.0],
         [0.062, 0.02],
@@ -365,13 +355,13 @@ fn teapot(d: &mut Draw) -> ObjectFile {
             part(
                 "body",
                 &["belly", "vessel", "teapot body"],
-                0.40 * m,
+                0.30 * m,
                 vec![lathe(&body, None, at([0.0; 3]))],
             ),
             part(
                 "lid",
                 &["cover", "top", "teapot lid"],
-                0.06 * m,
+                0.05 * m,
                 vec![
                     lathe(&[[0.04 * s, 0.095 * s], [0.03 * s, 0.105 * s]], None, at([0.0; 3])),
                     ShapeSpec::Sphere {
@@ -383,13 +373,13 @@ fn teapot(d: &mut Draw) -> ObjectFile {
             part(
                 "handle",
                 &["grip", "loop", "teapot handle"],
-                0.04 * m,
+                0.03 * m,
                 vec![tube(handle, hr)],
             ),
             part(
                 "spout",
                 &["nozzle", "pouring spout", "snout"],
-                0.04 * m,
+                0.03 * m,
                 vec![tube(
                     vec![
                         [0.055 * s, 0.0, 0.03 * s],
@@ -467,22 +457,19 @@ fn kettle(d: &mut Draw) -> ObjectFile {
     )
 }
 
-/// A pan with a straight flat side handle, rising `rise` rad from the horizontal.
+/// A pan with a straight round-section side handle (a tube), rising `rise` rad from the horizontal.
 fn pan_with_handle(
     name: &str,
     synonyms: &[&str],
-    body_name: &str,
-    body_synonyms: &[&str],
-    body: ShapeSpec,
-    body_mass: f64,
-    (rim_x, handle_z, len, half_width, half_thickness, rise): (f64, f64, f64, f64, f64, f64),
+    body: PartFile,
+    (rim_x, handle_z, len, radius, rise): (f64, f64, f64, f64, f64),
     handle_mass: f64,
 ) -> ObjectFile {
-    let rot = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -rise);
-    let center = [
-        rim_x - 0.005 + len / 2.0 * rise.cos(),
+    let start = [rim_x - 0.01, 0.0, handle_z];
+    let end = [
+        start[0] + len * rise.cos(),
         0.0,
-        handle_z + len / 2.0 * rise.sin(),
+        start[2] + len * rise.sin(),
     ];
     object(
         name,
@@ -490,47 +477,51 @@ fn pan_with_handle(
         synonyms,
         0.6,
         vec![
-            part(body_name, body_synonyms, body_mass, vec![body]),
+            body,
             part(
                 "handle",
                 &["grip", "pan handle", "long handle"],
                 handle_mass,
-                vec![cuboid([len / 2.0, half_width, half_thickness], center, rot)],
+                vec![tube(vec![start, end], radius)],
             ),
         ],
     )
 }
 
-/// 16 cm aluminium saucepan, 85 mm deep, 170 mm flat handle; 0.57 kg.
+/// 16 cm aluminium saucepan, 85 mm deep, 170 mm tubular handle 22 mm thick; 0.57 kg.
 fn saucepan(d: &mut Draw) -> ObjectFile {
     let r = d.p("body_radius", 0.07, 0.08, 0.09);
     let len = d.p("handle_length", 0.15, 0.17, 0.19);
-    let w = d.p("handle_width", 0.02, 0.024, 0.028);
+    let hr = d.p("handle_radius", 0.009, 0.011, 0.013);
     pan_with_handle(
         "saucepan",
         &["sauce pan", "pot", "cooking pot"],
-        "body",
-        &["pot body", "vessel", "bowl"],
-        cyl(r, 0.0, 0.0, 0.0, 0.085),
-        0.45 * (r / 0.08).powi(2),
-        (r, 0.07, len, w / 2.0, 0.006, 0.15),
+        part(
+            "body",
+            &["pot body", "vessel", "bowl"],
+            0.45 * (r / 0.08).powi(2),
+            vec![cyl(r, 0.0, 0.0, 0.0, 0.085)],
+        ),
+        (r, 0.07, len, hr, 0.15),
         0.12,
     )
 }
 
-/// 20 cm aluminium frying pan, flared 40 mm deep, 180 mm handle; 0.62 kg.
+/// 20 cm aluminium frying pan, flared 40 mm deep, 180 mm round handle 24 mm thick; 0.62 kg.
 fn frying_pan(d: &mut Draw) -> ObjectFile {
     let r = d.p("rim_radius", 0.09, 0.1, 0.12);
     let len = d.p("handle_length", 0.16, 0.18, 0.2);
-    let w = d.p("handle_width", 0.022, 0.026, 0.03);
+    let hr = d.p("handle_radius", 0.01, 0.012, 0.014);
     pan_with_handle(
         "frying_pan",
         &["skillet", "frypan", "pan"],
-        "pan",
-        &["cooking surface", "pan body", "bowl"],
-        lathe(&[[r - 0.018, 0.0], [r, 0.04]], Some(32), at([0.0; 3])),
-        0.5 * (r / 0.1).powi(2),
-        (r, 0.035, len, w / 2.0, 0.008, 0.2),
+        part(
+            "pan",
+            &["cooking surface", "pan body", "bowl"],
+            0.5 * (r / 0.1).powi(2),
+            vec![lathe(&[[r - 0.018, 0.0], [r, 0.04]], Some(32), at([0.0; 3]))],
+        ),
+        (r, 0.035, len, hr, 0.2),
         0.12,
     )
 }
@@ -829,7 +820,8 @@ fn bottle(d: &mut Draw) -> ObjectFile {
     let r = d.p("body_radius", 0.03, 0.033, 0.036);
     let h = d.p("shoulder_height", 0.13, 0.15, 0.17);
     let fill = d.p("water_kg", 0.1, 0.3, 0.45);
-    let neck = h + 0.035;
+    // PCO-1881 finish: a 25 mm neck under a 30 mm cap; the shoulder ends 8 mm below the cap.
+    let neck = h + 0.04;
     object(
         "bottle",
         "bottle",
@@ -841,7 +833,7 @@ fn bottle(d: &mut Draw) -> ObjectFile {
                 &["bottle body", "label", "container"],
                 0.02 + fill,
                 vec![lathe(
-                    &[[r, 0.0], [r, h], [0.014, neck]],
+                    &[[r, 0.0], [r, h], [0.0125, neck - 0.008], [0.0125, neck]],
                     None,
                     at([0.0; 3]),
                 )],
@@ -886,14 +878,15 @@ fn pot_lid(d: &mut Draw) -> ObjectFile {
     )
 }
 
-/// 18 V cordless drill on its battery: 36 × 44 mm grip, motor housing and chuck on top; 1.35 kg.
+/// 18 V cordless drill lying on its side: 36 × 44 mm grip between the battery and the motor housing
+/// with its chuck; 1.3 kg.
 fn power_drill(d: &mut Draw) -> ObjectFile {
     let gw = d.p("grip_thickness", 0.032, 0.036, 0.042);
     let gh = d.p("grip_height", 0.08, 0.09, 0.1);
     let battery = d.p("battery_kg", 0.3, 0.45, 0.65);
     let bz = 0.06;
     let axis_z = bz + gh + 0.028;
-    object(
+    let mut drill = object(
         "power_drill",
         "drill",
         &["drill", "cordless drill", "drill driver"],
@@ -940,7 +933,11 @@ fn power_drill(d: &mut Draw) -> ObjectFile {
                 )],
             ),
         ],
-    )
+    );
+    // On its side, as drills are left on a bench: from the wrist camera, the grip of a drill standing
+    // on its battery is hidden under the motor housing.
+    drill.rest_rpy = [std::f64::consts::FRAC_PI_2, 0.0, 0.0];
+    drill
 }
 
 /// Small plastic pail, 150 mm top, 140 mm deep, 7 mm wire bail with a 25 mm grip; 0.3 kg.
