@@ -131,32 +131,38 @@ fn every_object_settles_within_one_second_and_stays_put() {
     let layout = common::layout();
     let rig = common::panda_rig(&layout);
     let robot = &rig.robot;
+    let mut problems = Vec::new();
     for (o, _) in reference_objects() {
         for seed in [3u64, 11] {
             let scene = Scene::place(&layout, &o, seed);
             let mut engine = EngineKind::Rapier
                 .build(&scene, robot, &robot.home, &PhysicsSettings::default())
                 .unwrap();
-            let steps = |s: f64| (s / engine.dt()).round() as usize;
+            let dt = engine.dt();
+            let steps = |s: f64| (s / dt).round() as usize;
             for _ in 0..steps(1.0) {
                 engine.step().unwrap();
             }
             let (v, w) = engine.object_velocity();
-            assert!(
-                v.norm() < 0.005 && w.norm() < 0.05,
-                "{} seed {seed}: still moving after 1 s ({:.4} m/s, {:.3} rad/s)",
-                o.name,
-                v.norm(),
-                w.norm()
-            );
+            if !(v.norm() < 0.005 && w.norm() < 0.05) {
+                problems.push(format!(
+                    "{} seed {seed}: still moving after 1 s ({:.4} m/s, {:.3} rad/s)",
+                    o.name,
+                    v.norm(),
+                    w.norm()
+                ));
+            }
             let start = engine.object_pose();
             for _ in 0..steps(2.0) {
                 engine.step().unwrap();
             }
             let drift = (engine.object_pose().translation.vector - start.translation.vector).norm();
-            assert!(drift < 0.002, "{} seed {seed}: drift {drift} m", o.name);
+            if drift >= 0.002 {
+                problems.push(format!("{} seed {seed}: drift {:.2} mm over 2 s", o.name, drift * 1e3));
+            }
         }
     }
+    assert!(problems.is_empty(), "{}", problems.join("\n"));
 }
 
 #[test]

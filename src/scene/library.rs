@@ -519,7 +519,11 @@ fn frying_pan(d: &mut Draw) -> ObjectFile {
             "pan",
             &["cooking surface", "pan body", "bowl"],
             0.5 * (r / 0.1).powi(2),
-            vec![lathe(&[[r - 0.018, 0.0], [r, 0.04]], Some(32), at([0.0; 3]))],
+            vec![lathe(
+                &[[r - 0.018, 0.0], [r - 0.018, 0.004], [r, 0.04]],
+                Some(32),
+                at([0.0; 3]),
+            )],
         ),
         (r, 0.035, len, hr, 0.2),
         0.12,
@@ -735,7 +739,7 @@ fn spatula(d: &mut Draw) -> ObjectFile {
     )
 }
 
-/// Soup ladle resting on its bowl with the handle end on the table: 80 mm bowl, 250 mm handle; 130 g.
+/// Soup ladle resting on its bowl's 24 mm flat and the handle end: 80 mm bowl, 250 mm handle; 130 g.
 fn ladle(d: &mut Draw) -> ObjectFile {
     let br = d.p("bowl_radius", 0.035, 0.04, 0.045);
     let hl = d.p("handle_length", 0.22, 0.25, 0.28);
@@ -752,7 +756,7 @@ fn ladle(d: &mut Draw) -> ObjectFile {
                 &["cup", "scoop", "ladle bowl"],
                 0.06,
                 vec![lathe(
-                    &[[0.0, 0.0], [br * 0.7, 0.008], [br, bh * 0.6], [br, bh]],
+                    &[[0.012, 0.0], [0.012, 0.003], [br * 0.7, 0.008], [br, bh * 0.6], [br, bh]],
                     None,
                     at([0.0; 3]),
                 )],
@@ -957,7 +961,11 @@ fn bucket(d: &mut Draw) -> ObjectFile {
                 "body",
                 &["pail body", "container", "tub"],
                 0.25,
-                vec![lathe(&[[r - 0.015, 0.0], [r, h]], None, at([0.0; 3]))],
+                vec![lathe(
+                    &[[r - 0.015, 0.0], [r - 0.015, 0.004], [r, h]],
+                    None,
+                    at([0.0; 3]),
+                )],
             ),
             part(
                 "handle",

@@ -50,7 +50,8 @@ pub enum ShapeSpec {
     Tube { points: Vec<[f64; 3]>, radius: f64 },
     /// A solid of revolution about the pose's z axis: `profile` is (radius, z) pairs with z
     /// increasing; radius 0 closes an end. Compiles to one convex frustum per profile segment, with
-    /// `segments` facets around (24 unless given).
+    /// `segments` facets around (24 unless given); with 16 or more, a segment of constant radius is
+    /// an exact cylinder.
     Lathe {
         profile: Vec<[f64; 2]>,
         #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -290,6 +291,19 @@ pub(crate) fn compile_shape(
             for w in profile.windows(2) {
                 if w[0][0] == 0.0 && w[1][0] == 0.0 {
                     return Err(bad("lathe profile has two consecutive zero radii"));
+                }
+                // A straight segment of a round lathe is a cylinder: exact, and a flat base then
+                // rests on the table through parry's cylinder contact. A 24-gon base rocked and
+                // crept (5 mm in 2 s) on rapier's polyhedron–box manifold. Deliberately faceted
+                // lathes (a hexagonal handle, < 16 segments) keep their flats.
+                if w[0][0] == w[1][0] && n >= 16 {
+                    let half = (w[1][1] - w[0][1]) / 2.0;
+                    let y_to_z = Iso::rotation(Vector3::x() * std::f64::consts::FRAC_PI_2);
+                    pieces.push((
+                        pose.to_iso() * Iso::translation(0.0, 0.0, w[0][1] + half) * y_to_z,
+                        SharedShape::cylinder(half as f32, w[0][0] as f32),
+                    ));
+                    continue;
                 }
                 let mut pts = ring(w[0][0], w[0][1]);
                 pts.extend(ring(w[1][0], w[1][1]));
@@ -589,16 +603,26 @@ mod tests {
     }
 
     #[test]
-    fn lathe_cylinder_volume_matches_within_facet_error() {
-        let s = ShapeSpec::Lathe {
-            profile: vec![[0.05, 0.0], [0.05, 0.1]],
+    fn lathe_frustum_volume_matches_within_facet_error_and_straight_segment_is_a_cylinder() {
+        let (r0, r1, h) = (0.05, 0.03, 0.1);
+        let frustum = ShapeSpec::Lathe {
+            profile: vec![[r0, 0.0], [r1, h]],
             segments: Some(48),
             pose: PoseSpec::default(),
         };
-        let v = volume(&compile_shape(Path::new("x"), "s", &s).unwrap());
-        let exact = std::f64::consts::PI * 0.05 * 0.05 * 0.1;
+        let v = volume(&compile_shape(Path::new("x"), "s", &frustum).unwrap());
+        let exact = std::f64::consts::PI * h / 3.0 * (r0 * r0 + r0 * r1 + r1 * r1);
         // A 48-gon inscribed in the circle has area n/2·sin(2π/n)·r² = 0.99715 πr².
         assert!((v / exact - 0.99715).abs() < 1e-3, "{v} vs {exact}");
+        let straight = ShapeSpec::Lathe {
+            profile: vec![[r0, 0.0], [r0, h]],
+            segments: None,
+            pose: PoseSpec::default(),
+        };
+        let pieces = compile_shape(Path::new("x"), "s", &straight).unwrap();
+        assert!(pieces[0].1.as_cylinder().is_some());
+        let exact = std::f64::consts::PI * r0 * r0 * h;
+        assert!((volume(&pieces) / exact - 1.0).abs() < 1e-4);
     }
 
     #[test]
