@@ -423,3 +423,34 @@ fn corrupt_mesh_is_an_error_naming_the_mesh() {
     let e = ObjectSpec::load(&path).err().map(|e| e.to_string()).unwrap_or_default();
     assert!(e.contains("mallet.glb"), "{e}");
 }
+
+/// The reference evaluation itself (200 episodes, ~4 min release / longer in the test profile on 2
+/// cores): `.ci/run` runs it with `--ignored`.
+#[test]
+#[ignore]
+fn grasp20_with_the_oracle_reaches_80_percent_with_at_most_2_percent_sim_faults() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = Scenario::load(&common::root().join("scenarios/grasp20.toml")).unwrap();
+    let records = s.run(&dir.path().join("episodes.jsonl"), |_| {}).unwrap();
+    let report = partgrasp::report::Report::new(&records);
+    eprintln!("{}", report.table());
+    assert_eq!(records.len(), 200);
+    assert!(report.success_rate >= 0.8, "{}", report.headline);
+    assert!(report.sim_faults <= 4, "{} sim faults", report.sim_faults);
+}
+
+/// CI-sized: the 20 objects once each. A regression guard on the deterministic outcome.
+#[test]
+fn grasp20_quick_grasps_most_objects() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = Scenario::load(&common::root().join("scenarios/grasp20-quick.toml")).unwrap();
+    let records = s.run(&dir.path().join("episodes.jsonl"), |_| {}).unwrap();
+    let ok = records.iter().filter(|r| r.success).count();
+    let failed: Vec<_> = records
+        .iter()
+        .filter(|r| !r.success)
+        .map(|r| format!("{} ({:?})", r.object, r.failure))
+        .collect();
+    assert_eq!(records.len(), 20);
+    assert!(ok >= 15, "{ok}/20; failed: {}", failed.join(", "));
+}

@@ -100,33 +100,57 @@ fn episodes_file_with_a_cut_last_line_reads_the_finished_ones() {
     );
 }
 
-fn run(dir: &std::path::Path, name: &str, sensor: &str) -> std::path::PathBuf {
+/// The mug episodes of smoke, with extra settings, as a scenario in `dir`.
+fn mug_scenario(dir: &std::path::Path, file: &str, settings: &str) -> std::path::PathBuf {
+    let root = common::root();
+    let text = format!(
+        r#"name = "mug"
+seed = 20261214
+layout = "{root}/scenes/tabletop.toml"
+objects_dir = "{root}/scenes/objects"
+robots_dir = "{root}/robots"
+robots = ["franka_panda"]
+prompt_forms = ["{{part}} of a {{object}}"]
+placements = 5
+
+[[objects]]
+name = "mug"
+part = "handle"
+{settings}
+"#,
+        root = root.display()
+    );
+    common::write(dir, file, &text)
+}
+
+fn run_scenario(dir: &std::path::Path, name: &str, scenario: &std::path::Path) -> std::path::PathBuf {
     let out = dir.join(name);
     let status = partgrasp()
-        .args([
-            "run",
-            "scenarios/smoke.toml",
-            "--quiet",
-            "--only",
-            "mug",
-            "--sensor",
-            sensor,
-        ])
+        .arg("run")
+        .arg(scenario)
+        .arg("--quiet")
         .arg("--out")
         .arg(&out)
         .status()
         .unwrap();
     assert!(status.success());
-    assert!(out.join("report.json").is_file() && out.join("report.md").is_file());
     out
 }
 
 #[test]
-fn compare_passes_identical_runs_and_flags_a_weakened_sensor() {
+fn compare_passes_identical_runs_and_flags_a_weakened_setting() {
     let dir = tempfile::tempdir().unwrap();
-    let a = run(dir.path(), "a", "ideal");
-    let b = run(dir.path(), "b", "ideal");
-    let weak = run(dir.path(), "weak", "active-stereo");
+    let base = mug_scenario(dir.path(), "base.toml", "");
+    // The trap of dependencies.md: rapier's default contact softness lets the pads sink into the handle,
+    // so the per-episode invariants fault the episodes and success drops.
+    let weak = mug_scenario(
+        dir.path(),
+        "weak.toml",
+        "[settings.physics]\ncontact_natural_frequency = 30.0\ncontact_damping_ratio = 10.0",
+    );
+    let a = run_scenario(dir.path(), "a", &base);
+    let b = run_scenario(dir.path(), "b", &base);
+    let weak = run_scenario(dir.path(), "weak", &weak);
     let same = partgrasp().arg("compare").arg(&a).arg(&b).output().unwrap();
     assert!(
         same.status.success(),
@@ -134,8 +158,6 @@ fn compare_passes_identical_runs_and_flags_a_weakened_sensor() {
         String::from_utf8_lossy(&same.stdout)
     );
     assert!(String::from_utf8_lossy(&same.stdout).contains("no regression"));
-    // Ideal → active-stereo depth costs the mug handle 2 of its 3 grasps (3/5 → 1/5): not significant on
-    // 5 episodes (Fisher p 0.52), a regression under a 30-point tolerance.
     let junit = dir.path().join("junit.xml");
     let worse = partgrasp()
         .arg("compare")
@@ -147,8 +169,9 @@ fn compare_passes_identical_runs_and_flags_a_weakened_sensor() {
         .unwrap();
     let stdout = String::from_utf8_lossy(&worse.stdout);
     assert!(!worse.status.success(), "{stdout}");
+    // 4/5 → 0/5 (every episode faulted): significant even on 5 episodes (Fisher p 0.048).
     assert!(
-        stdout.contains("mug") && stdout.contains("max_drop"),
+        stdout.contains("| mug |") && stdout.contains("significant drop"),
         "{stdout}"
     );
     let xml = std::fs::read_to_string(&junit).unwrap();

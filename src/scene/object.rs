@@ -383,16 +383,35 @@ fn is_convex(p: &[[f64; 2]]) -> bool {
     s != 0.0 && (0..n).all(|i| cross2(p[i], p[(i + 1) % n], p[(i + 2) % n]) * s >= -1e-12)
 }
 
+/// No two non-adjacent edges touch.
+fn is_simple(p: &[[f64; 2]]) -> bool {
+    let n = p.len();
+    let crosses = |a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]| {
+        let (d1, d2) = (cross2(a, b, c), cross2(a, b, d));
+        let (d3, d4) = (cross2(c, d, a), cross2(c, d, b));
+        d1 * d2 <= 0.0 && d3 * d4 <= 0.0
+    };
+    (0..n).all(|i| {
+        (i + 2..n).all(|j| {
+            (i == 0 && j == n - 1) || !crosses(p[i], p[(i + 1) % n], p[j], p[(j + 1) % n])
+        })
+    })
+}
+
 /// Ear clipping of a simple polygon into triangles. Our own: the polygons are tiny (≤ a few dozen
 /// points), and the triangulation crates either pull in a 2D geometry stack or return indices into
 /// flattened buffers for the same ~40 lines. Returns None when no ear can be found (self-crossing).
 fn ear_clip(poly: &[[f64; 2]]) -> Option<Vec<Vec<[f64; 2]>>> {
+    if !is_simple(poly) {
+        return None;
+    }
     let mut idx: Vec<usize> = (0..poly.len()).collect();
     if signed_area(poly) < 0.0 {
         idx.reverse();
     }
+    // On an edge counts as inside: a reflex vertex on a candidate ear's diagonal blocks it.
     let inside = |p: [f64; 2], a: [f64; 2], b: [f64; 2], c: [f64; 2]| {
-        cross2(a, b, p) > 0.0 && cross2(b, c, p) > 0.0 && cross2(c, a, p) > 0.0
+        cross2(a, b, p) >= 0.0 && cross2(b, c, p) >= 0.0 && cross2(c, a, p) >= 0.0
     };
     let mut out = Vec::new();
     while idx.len() > 3 {
