@@ -887,7 +887,8 @@ fn observe_and_grasp(
     ex.pause(motion.hold, |e| {
         k += 1;
         if k.is_multiple_of(sample_every) {
-            let now = (e.world_from_tcp().inverse() * e.engine.object_pose() * grasped_point).coords;
+            let now =
+                (e.world_from_tcp().inverse() * e.engine.object_pose() * grasped_point).coords;
             let moved = now.norm();
             slip = slip.max(moved);
             // Speed relative to the hand while the object still counts as held: a real slip out

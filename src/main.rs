@@ -325,7 +325,8 @@ fn objects(command: ObjectsCommand) -> Result<()> {
                 ObjectSpec::from_file(&g.file, &path)
                     .with_context(|| format!("generated {name} does not load"))?;
                 std::fs::create_dir_all(&out)?;
-                std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
+                std::fs::write(&path, text)
+                    .with_context(|| format!("writing {}", path.display()))?;
                 println!("wrote {}", path.display());
             }
             if !stale.is_empty() {

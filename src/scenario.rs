@@ -299,7 +299,11 @@ impl Scenario {
     /// tell when an input changed.
     pub fn asset_hashes(&self) -> Result<BTreeMap<String, String>> {
         let mut files: Vec<PathBuf> = vec![self.path.clone(), self.layout.source.clone()];
-        files.extend(self.objects.values().flat_map(|o| o.asset_files.iter().cloned()));
+        files.extend(
+            self.objects
+                .values()
+                .flat_map(|o| o.asset_files.iter().cloned()),
+        );
         for rig in self.rigs.values() {
             let dir = &rig.robot.dir;
             let entries = std::fs::read_dir(dir).map_err(|source| Error::Io {

@@ -123,7 +123,11 @@ part = "handle"
     common::write(dir, file, &text)
 }
 
-fn run_scenario(dir: &std::path::Path, name: &str, scenario: &std::path::Path) -> std::path::PathBuf {
+fn run_scenario(
+    dir: &std::path::Path,
+    name: &str,
+    scenario: &std::path::Path,
+) -> std::path::PathBuf {
     let out = dir.join(name);
     let status = partgrasp()
         .arg("run")

@@ -179,24 +179,99 @@ type Generator = fn(&mut Draw) -> ObjectFile;
 const CATALOG: &[(&str, &str, Generator, &str)] = &[
     ("mug", "handle", mug, "350 ml ceramic coffee mug"),
     ("teapot", "handle", teapot, "0.5 l porcelain teapot"),
-    ("kettle", "handle", kettle, "1.5 l stovetop kettle, arched top handle"),
+    (
+        "kettle",
+        "handle",
+        kettle,
+        "1.5 l stovetop kettle, arched top handle",
+    ),
     ("saucepan", "handle", saucepan, "16 cm aluminium saucepan"),
-    ("frying_pan", "handle", frying_pan, "20 cm aluminium frying pan"),
-    ("kitchen_knife", "handle", kitchen_knife, "20 cm chef's knife lying on its side"),
-    ("scissors", "handle", scissors, "21 cm kitchen scissors lying flat"),
-    ("hammer", "handle", hammer, "16 oz claw hammer lying on its side"),
-    ("screwdriver", "handle", screwdriver, "flat screwdriver with a hexagonal handle, lying"),
+    (
+        "frying_pan",
+        "handle",
+        frying_pan,
+        "20 cm aluminium frying pan",
+    ),
+    (
+        "kitchen_knife",
+        "handle",
+        kitchen_knife,
+        "20 cm chef's knife lying on its side",
+    ),
+    (
+        "scissors",
+        "handle",
+        scissors,
+        "21 cm kitchen scissors lying flat",
+    ),
+    (
+        "hammer",
+        "handle",
+        hammer,
+        "16 oz claw hammer lying on its side",
+    ),
+    (
+        "screwdriver",
+        "handle",
+        screwdriver,
+        "flat screwdriver with a hexagonal handle, lying",
+    ),
     ("spatula", "handle", spatula, "kitchen turner lying flat"),
-    ("ladle", "handle", ladle, "stainless soup ladle lying on its bowl"),
-    ("toothbrush", "handle", toothbrush, "manual toothbrush lying on its back"),
-    ("bottle", "cap", bottle, "500 ml PET bottle, 300 ml of water in it"),
+    (
+        "ladle",
+        "handle",
+        ladle,
+        "stainless soup ladle lying on its bowl",
+    ),
+    (
+        "toothbrush",
+        "handle",
+        toothbrush,
+        "manual toothbrush lying on its back",
+    ),
+    (
+        "bottle",
+        "cap",
+        bottle,
+        "500 ml PET bottle, 300 ml of water in it",
+    ),
     ("pot_lid", "knob", pot_lid, "20 cm glass saucepan lid"),
-    ("power_drill", "handle", power_drill, "18 V cordless drill lying on its side"),
-    ("bucket", "handle", bucket, "2 l plastic pail with a wire bail and grip"),
-    ("umbrella", "handle", umbrella, "folded compact umbrella lying"),
-    ("basket", "handle", basket, "small wicker basket with an arched handle"),
-    ("watering_can", "handle", watering_can, "1.5 l plastic watering can"),
-    ("flashlight", "body", flashlight, "aluminium flashlight with a hexagonal anti-roll head, lying"),
+    (
+        "power_drill",
+        "handle",
+        power_drill,
+        "18 V cordless drill lying on its side",
+    ),
+    (
+        "bucket",
+        "handle",
+        bucket,
+        "2 l plastic pail with a wire bail and grip",
+    ),
+    (
+        "umbrella",
+        "handle",
+        umbrella,
+        "folded compact umbrella lying",
+    ),
+    (
+        "basket",
+        "handle",
+        basket,
+        "small wicker basket with an arched handle",
+    ),
+    (
+        "watering_can",
+        "handle",
+        watering_can,
+        "1.5 l plastic watering can",
+    ),
+    (
+        "flashlight",
+        "body",
+        flashlight,
+        "aluminium flashlight with a hexagonal anti-roll head, lying",
+    ),
 ];
 
 /// The reference objects: (object name, target part, one-line description).
@@ -363,7 +438,11 @@ fn teapot(d: &mut Draw) -> ObjectFile {
                 &["cover", "top", "teapot lid"],
                 0.05 * m,
                 vec![
-                    lathe(&[[0.04 * s, 0.095 * s], [0.03 * s, 0.105 * s]], None, at([0.0; 3])),
+                    lathe(
+                        &[[0.04 * s, 0.095 * s], [0.03 * s, 0.105 * s]],
+                        None,
+                        at([0.0; 3]),
+                    ),
                     ShapeSpec::Sphere {
                         radius: r4(0.01 * s),
                         center: v3([0.0, 0.0, 0.113 * s]),
@@ -756,7 +835,13 @@ fn ladle(d: &mut Draw) -> ObjectFile {
                 &["cup", "scoop", "ladle bowl"],
                 0.06,
                 vec![lathe(
-                    &[[0.012, 0.0], [0.012, 0.003], [br * 0.7, 0.008], [br, bh * 0.6], [br, bh]],
+                    &[
+                        [0.012, 0.0],
+                        [0.012, 0.003],
+                        [br * 0.7, 0.008],
+                        [br, bh * 0.6],
+                        [br, bh],
+                    ],
                     None,
                     at([0.0; 3]),
                 )],
@@ -973,7 +1058,10 @@ fn bucket(d: &mut Draw) -> ObjectFile {
                 0.04,
                 vec![
                     tube(bail, 0.0035),
-                    tube(vec![[-0.04, 0.0, top - 0.006], [0.04, 0.0, top - 0.006]], 0.0125),
+                    tube(
+                        vec![[-0.04, 0.0, top - 0.006], [0.04, 0.0, top - 0.006]],
+                        0.0125,
+                    ),
                 ],
             ),
         ],
@@ -1110,7 +1198,11 @@ fn flashlight(d: &mut Draw) -> ObjectFile {
                 "body",
                 &["barrel", "tube", "grip"],
                 0.14,
-                vec![lathe(&[[br, 0.0], [br, bl]], None, along_x([-bl, 0.0, zc], 0.0))],
+                vec![lathe(
+                    &[[br, 0.0], [br, bl]],
+                    None,
+                    along_x([-bl, 0.0, zc], 0.0),
+                )],
             ),
             part(
                 "head",

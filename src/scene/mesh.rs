@@ -84,7 +84,11 @@ struct CacheEntry {
 const CACHE_VERSION: u32 = 1;
 
 pub fn cache_dir() -> Option<PathBuf> {
-    let env = |k: &str| std::env::var_os(k).filter(|v| !v.is_empty()).map(PathBuf::from);
+    let env = |k: &str| {
+        std::env::var_os(k)
+            .filter(|v| !v.is_empty())
+            .map(PathBuf::from)
+    };
     env("PARTGRASP_CACHE_DIR")
         .or_else(|| env("XDG_CACHE_HOME").map(|d| d.join("partgrasp")))
         .or_else(|| env("HOME").map(|d| d.join(".cache").join("partgrasp")))
@@ -148,9 +152,10 @@ pub fn import(src: &MeshSource, object_file: &Path) -> Result<ImportedMesh> {
             "v{CACHE_VERSION}-{file_hash:016x}-{name}-{}-{up:?}-{resolution}",
             src.scale
         );
-        let entry = cache
-            .as_ref()
-            .map(|d| d.join("vhacd").join(format!("{:016x}.json", xxh3_64(key.as_bytes()))));
+        let entry = cache.as_ref().map(|d| {
+            d.join("vhacd")
+                .join(format!("{:016x}.json", xxh3_64(key.as_bytes())))
+        });
         let cached = entry
             .as_ref()
             .and_then(|p| std::fs::read(p).ok())
@@ -161,7 +166,12 @@ pub fn import(src: &MeshSource, object_file: &Path) -> Result<ImportedMesh> {
                 let hulls = decompose(&g, src.scale, up, resolution);
                 if let Some(p) = &entry {
                     // Best effort: a read-only cache only costs time.
-                    let _ = write_atomically(p, &CacheEntry { hulls: hulls.clone() });
+                    let _ = write_atomically(
+                        p,
+                        &CacheEntry {
+                            hulls: hulls.clone(),
+                        },
+                    );
                 }
                 hulls
             }
@@ -176,7 +186,9 @@ pub fn import(src: &MeshSource, object_file: &Path) -> Result<ImportedMesh> {
         if pieces.is_empty() {
             return Err(Error::Mesh {
                 path: file,
-                message: format!("group `{name}` has no volume to decompose (is it a closed surface?)"),
+                message: format!(
+                    "group `{name}` has no volume to decompose (is it a closed surface?)"
+                ),
             });
         }
         out.insert(name, pieces);
@@ -188,7 +200,10 @@ fn write_atomically(path: &Path, entry: &CacheEntry) -> std::io::Result<()> {
     let dir = path.parent().unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir)?;
     let tmp = path.with_extension(format!("tmp{}", std::process::id()));
-    std::fs::write(&tmp, serde_json::to_vec(entry).map_err(std::io::Error::other)?)?;
+    std::fs::write(
+        &tmp,
+        serde_json::to_vec(entry).map_err(std::io::Error::other)?,
+    )?;
     std::fs::rename(tmp, path)
 }
 
@@ -303,7 +318,8 @@ fn read_gltf(bytes: &[u8], file: &Path) -> std::result::Result<BTreeMap<String, 
                 };
                 let base = g.vertices.len() as u32;
                 g.vertices.extend(positions.map(|p| {
-                    let q = world.transform_point(&Point3::new(p[0] as f64, p[1] as f64, p[2] as f64));
+                    let q =
+                        world.transform_point(&Point3::new(p[0] as f64, p[1] as f64, p[2] as f64));
                     [q.x, q.y, q.z]
                 }));
                 let n = g.vertices.len() as u32 - base;
@@ -312,7 +328,10 @@ fn read_gltf(bytes: &[u8], file: &Path) -> std::result::Result<BTreeMap<String, 
                     None => (0..n).collect(),
                 };
                 if idx.iter().any(|&i| i >= n) {
-                    return Err(format!("mesh of node `{}` indexes past its vertices", node.index()));
+                    return Err(format!(
+                        "mesh of node `{}` indexes past its vertices",
+                        node.index()
+                    ));
                 }
                 g.triangles.extend(
                     idx.chunks_exact(3)

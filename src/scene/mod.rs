@@ -6,8 +6,8 @@
 
 pub mod library;
 pub mod mesh;
-pub mod preview;
 mod object;
+pub mod preview;
 
 use std::path::{Path, PathBuf};
 

@@ -47,7 +47,10 @@ pub enum ShapeSpec {
     },
     /// A round tube of `radius` swept along the polyline `points` (object frame): handles, bails,
     /// spouts. Compiles to one capsule per segment, which is the exact swept solid.
-    Tube { points: Vec<[f64; 3]>, radius: f64 },
+    Tube {
+        points: Vec<[f64; 3]>,
+        radius: f64,
+    },
     /// A solid of revolution about the pose's z axis: `profile` is (radius, z) pairs with z
     /// increasing; radius 0 closes an end. Compiles to one convex frustum per profile segment, with
     /// `segments` facets around (24 unless given); with 16 or more, a segment of constant radius is
@@ -392,9 +395,8 @@ fn is_simple(p: &[[f64; 2]]) -> bool {
         d1 * d2 <= 0.0 && d3 * d4 <= 0.0
     };
     (0..n).all(|i| {
-        (i + 2..n).all(|j| {
-            (i == 0 && j == n - 1) || !crosses(p[i], p[(i + 1) % n], p[j], p[(j + 1) % n])
-        })
+        (i + 2..n)
+            .all(|j| (i == 0 && j == n - 1) || !crosses(p[i], p[(i + 1) % n], p[j], p[(j + 1) % n]))
     })
 }
 
@@ -458,7 +460,11 @@ impl ObjectSpec {
             return Err(Error::invalid(path, "friction", "a non-negative number"));
         }
         if file.name.trim().is_empty() || file.category.trim().is_empty() {
-            return Err(Error::invalid(path, "name", "a non-empty name and category"));
+            return Err(Error::invalid(
+                path,
+                "name",
+                "a non-empty name and category",
+            ));
         }
         let mut asset_files = vec![path.to_path_buf()];
         let mut mesh_parts = match &file.mesh {
@@ -602,7 +608,10 @@ impl ObjectSpec {
         let mut hi = Point3::from(Vector3::repeat(f64::NEG_INFINITY));
         for (local, s) in self.parts.iter().flat_map(|p| p.shapes.iter()) {
             let b = s.compute_aabb(&crate::math::to_pose(&(pose * local)));
-            let (mn, mx) = (crate::math::from_gvec(b.mins), crate::math::from_gvec(b.maxs));
+            let (mn, mx) = (
+                crate::math::from_gvec(b.mins),
+                crate::math::from_gvec(b.maxs),
+            );
             lo = lo.inf(&Point3::from(mn));
             hi = hi.sup(&Point3::from(mx));
         }
@@ -678,7 +687,10 @@ mod tests {
             .err()
             .map(|e| e.to_string())
             .unwrap_or_default();
-        assert!(e.contains("obj.toml") && e.contains("parts[0].shapes[1]"), "{e}");
+        assert!(
+            e.contains("obj.toml") && e.contains("parts[0].shapes[1]"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -132,7 +132,8 @@ impl Item {
     #[inline]
     fn cast(&self, ray: &Ray, max_t: f32) -> Option<f32> {
         if !self.planes.is_empty() {
-            return ray_planes(&ray.inverse_transform_by(&self.pose), &self.planes, max_t).map(|h| h.0);
+            return ray_planes(&ray.inverse_transform_by(&self.pose), &self.planes, max_t)
+                .map(|h| h.0);
         }
         match self.shape.as_cylinder() {
             Some(c) => ray_cylinder(&ray.inverse_transform_by(&self.pose), c, max_t).map(|h| h.0),
