@@ -14,6 +14,7 @@ use crate::grasp::{
     GripperModel, View,
 };
 use crate::math::{min_jerk, rotation_from_zy, to_pose, Iso};
+use crate::record::{CaptureTrace, EpisodeTrace, GraspTrace, TraceFrame};
 use crate::physics::invariants::finger_squeeze;
 use crate::physics::{
     EngineKind, InvariantBounds, PhysicsEngine, PhysicsInvariants, PhysicsSettings,
@@ -451,6 +452,8 @@ struct Executor<'a> {
     hold_grip: Vec<(f64, f64)>,
     max_hold_relative_speed: Option<f64>,
     steps: usize,
+    /// Filled only when the episode is recorded.
+    trace: Option<EpisodeTrace>,
 }
 
 #[derive(Clone, Copy)]
@@ -473,6 +476,17 @@ impl Executor<'_> {
     fn step(&mut self) -> Result<()> {
         self.engine.step()?;
         self.steps += 1;
+        // 50 Hz at dt 1/500: smooth playback, ~700 frames per episode.
+        if self.steps.is_multiple_of(10) {
+            if let Some(trace) = &mut self.trace {
+                trace.frames.push(TraceFrame {
+                    time: self.engine.time(),
+                    phase: self.phase,
+                    world_from_object: self.engine.object_pose(),
+                    world_from_links: self.engine.link_poses(),
+                });
+            }
+        }
         if self.steps.is_multiple_of(10) {
             for c in self.engine.robot_object_contacts() {
                 if c.depth > self.max_penetration {
@@ -613,17 +627,41 @@ pub fn run_episode(
     object: &ObjectSpec,
     settings: &EpisodeSettings,
 ) -> EpisodeRecord {
+    run_episode_traced(spec, rig, layout, object, settings, false).0
+}
+
+/// As [`run_episode`], also returning the episode's [`EpisodeTrace`] when `traced` (for a recording).
+/// Tracing only reads state; the record is the same either way.
+pub fn run_episode_traced(
+    spec: &EpisodeSpec,
+    rig: &RobotRig,
+    layout: &Layout,
+    object: &ObjectSpec,
+    settings: &EpisodeSettings,
+    traced: bool,
+) -> (EpisodeRecord, Option<EpisodeTrace>) {
     let start = Instant::now();
     let mut rec = EpisodeRecord::new(spec);
     let mut sim_time = 0.0;
-    if let Err(e) = run_stages(spec, rig, layout, object, settings, &mut rec, &mut sim_time) {
+    let mut trace = traced.then(EpisodeTrace::default);
+    if let Err(e) = run_stages(
+        spec,
+        rig,
+        layout,
+        object,
+        settings,
+        &mut rec,
+        &mut sim_time,
+        &mut trace,
+    ) {
         rec.fail(FailureReason::SimFault, e.to_string());
     }
     rec.sim_time_s = (sim_time * 1e6).round() / 1e6;
     rec.total_ms = ms(start);
-    rec
+    (rec, trace)
 }
 
+#[allow(clippy::too_many_arguments)]
 fn run_stages(
     spec: &EpisodeSpec,
     rig: &RobotRig,
@@ -632,6 +670,7 @@ fn run_stages(
     settings: &EpisodeSettings,
     rec: &mut EpisodeRecord,
     sim_time: &mut f64,
+    trace: &mut Option<EpisodeTrace>,
 ) -> Result<()> {
     let robot = &rig.robot;
     let Some(target_part) = resolve_part(object, &spec.part) else {
@@ -660,8 +699,10 @@ fn run_stages(
         hold_grip: Vec::new(),
         max_hold_relative_speed: None,
         steps: 0,
+        trace: trace.take(),
     };
     let result = observe_and_grasp(&mut ex, spec, &scene, target_part, object, settings, rec, t);
+    *trace = ex.trace.take();
     *sim_time = ex.engine.time();
     rec.invariants = ex.invariants(object);
     let violations = rec.invariants.violations(&settings.invariants);
@@ -743,6 +784,21 @@ fn observe_and_grasp(
         SegmenterKind::Oracle => OracleSegmenter::new(object, &truth).segment(&cloud, &prompt),
     });
     rec.segment_ms = ms(t);
+    if let Some(tr) = &mut ex.trace {
+        tr.capture = Some(CaptureTrace {
+            time: ex.engine.time(),
+            world_from_camera: believed_camera,
+            intrinsics: frame.intrinsics,
+            depth: frame.depth.clone(),
+            cloud: cloud.points.clone(),
+            mask: mask.as_ref().map(|m| m.mask.clone()).unwrap_or_default(),
+            truth: truth
+                .part_of_point
+                .iter()
+                .map(|p| *p == Some(target_part as u16))
+                .collect(),
+        });
+    }
     let mask = match mask {
         Ok(m) => m,
         Err(e) => {
@@ -787,6 +843,16 @@ fn observe_and_grasp(
     });
     rec.grasp_ms = ms(t);
     rec.grasp_candidates = candidates.len();
+    if let Some(tr) = &mut ex.trace {
+        tr.candidates_time = ex.engine.time();
+        tr.candidates = candidates
+            .iter()
+            .map(|c| GraspTrace {
+                world_from_tcp: c.world_from_tcp,
+                width: c.width,
+            })
+            .collect();
+    }
     if candidates.is_empty() {
         rec.fail(
             FailureReason::NoGrasp,
@@ -826,6 +892,9 @@ fn observe_and_grasp(
         return Ok(());
     };
     rec.grasp_rank = Some(rank);
+    if let Some(tr) = &mut ex.trace {
+        tr.chosen = Some(rank);
+    }
     rec.grasp_score = Some(candidate.score);
     rec.grasp_width = Some(plan.width);
     rec.grasp_pose = Some(pose7(&candidate.world_from_tcp));
@@ -884,6 +953,8 @@ fn observe_and_grasp(
     let mut speed: Option<f64> = None;
     let mut last = Vector3::zeros();
     ex.phase = "hold";
+    let traced = ex.trace.is_some();
+    let mut timed_contacts = Vec::new();
     ex.pause(motion.hold, |e| {
         k += 1;
         if k.is_multiple_of(sample_every) {
@@ -902,9 +973,16 @@ fn observe_and_grasp(
             if let Some(g) = e.grip_forces(&sample) {
                 grip.push(g);
             }
+            if traced {
+                let now = e.engine.time();
+                timed_contacts.extend(sample.iter().map(|c| (now, c.clone())));
+            }
             contacts.extend(sample);
         }
     })?;
+    if let Some(tr) = &mut ex.trace {
+        tr.contacts = timed_contacts;
+    }
     ex.hold_grip = grip;
     ex.max_hold_relative_speed = speed;
     rec.execute_ms = ms(t);

@@ -15,6 +15,7 @@ pub mod error;
 pub mod grasp;
 pub mod math;
 pub mod physics;
+pub mod record;
 pub mod report;
 pub mod robot;
 pub mod scenario;

@@ -8,6 +8,7 @@ use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use partgrasp::physics::validate::{self, Bench};
 use partgrasp::physics::{EngineKind, PhysicsSettings};
+use partgrasp::record::{RecordMode, RecordTarget};
 use partgrasp::report::{self, compare};
 use partgrasp::robot::Robot;
 use partgrasp::scenario::Scenario;
@@ -68,6 +69,10 @@ enum Command {
         run: PathBuf,
         /// The episode's id (as in episodes.jsonl).
         episode: String,
+        /// Also write the replayed episode's Rerun recording to <run dir>/replays/<episode id>.rrd
+        /// (needs the `rerun` feature).
+        #[arg(long)]
+        record: bool,
     },
     /// Rewrite a run's report.json and report.md from its episodes.jsonl, and print the table.
     Report {
@@ -162,7 +167,7 @@ struct RunArgs {
     scenario: Option<PathBuf>,
     /// Continue an interrupted run in this directory: its manifest names the scenario (whose hash must
     /// still match) and the options it ran with; finished episodes are kept, the rest are run.
-    #[arg(long, conflicts_with_all = ["out", "only", "sensor", "captures"])]
+    #[arg(long, conflicts_with_all = ["out", "only", "sensor", "captures", "record"])]
     resume: Option<PathBuf>,
     /// Parent folder of run directories.
     #[arg(long, default_value = "runs")]
@@ -182,12 +187,59 @@ struct RunArgs {
     /// Also write every episode's capture to <run dir>/captures/<episode id>/.
     #[arg(long)]
     captures: bool,
+    /// Rerun recordings: `failed` (default in builds with the `rerun` feature) writes
+    /// <run dir>/failures/<episode id>.rrd for each episode that did not succeed, `all` writes every
+    /// episode to <run dir>/recordings/, `none` writes nothing (the only mode without the feature).
+    #[arg(long, value_enum)]
+    record: Option<RecordArg>,
     /// No progress bar or table.
     #[arg(long)]
     quiet: bool,
     /// Print the per-object summary as JSON instead of a table.
     #[arg(long)]
     json: bool,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum RecordArg {
+    All,
+    Failed,
+    None,
+}
+
+impl From<RecordArg> for RecordMode {
+    fn from(r: RecordArg) -> Self {
+        match r {
+            RecordArg::All => RecordMode::All,
+            RecordArg::Failed => RecordMode::Failed,
+            RecordArg::None => RecordMode::None,
+        }
+    }
+}
+
+/// Where a run's recordings go, or None: `--record none`, or no `--record` in a build without Rerun.
+fn record_target(dir: &Path, record: Option<RecordArg>) -> Result<Option<RecordTarget>> {
+    let mode: RecordMode = match record {
+        Some(r) => r.into(),
+        None if partgrasp::record::AVAILABLE => RecordMode::Failed,
+        None => RecordMode::None,
+    };
+    if mode != RecordMode::None && !partgrasp::record::AVAILABLE {
+        anyhow::bail!(
+            "--record needs Rerun support: build with `cargo run --release --features rerun -- …`"
+        );
+    }
+    Ok(match mode {
+        RecordMode::None => None,
+        RecordMode::Failed => Some(RecordTarget {
+            mode,
+            dir: dir.join("failures"),
+        }),
+        RecordMode::All => Some(RecordTarget {
+            mode,
+            dir: dir.join("recordings"),
+        }),
+    })
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -356,6 +408,7 @@ struct RunOptions {
     only: Option<String>,
     sensor: Option<SensorArg>,
     captures: bool,
+    record: Option<RecordArg>,
 }
 
 /// The scenario of the run in `dir`, loaded from the path its manifest names; an error if the scenario
@@ -374,6 +427,11 @@ fn scenario_from_manifest(dir: &Path) -> Result<(Scenario, RunOptions)> {
             .transpose()
             .map_err(|e| anyhow::anyhow!("{}: options.sensor: {e}", path.display()))?,
         captures: m["options"]["captures"].as_bool().unwrap_or(false),
+        record: m["options"]["record"]
+            .as_str()
+            .map(|s| <RecordArg as clap::ValueEnum>::from_str(s, false))
+            .transpose()
+            .map_err(|e| anyhow::anyhow!("{}: options.record: {e}", path.display()))?,
     };
     let given = PathBuf::from(
         m["scenario_path"]
@@ -416,7 +474,12 @@ fn scenario_from_manifest(dir: &Path) -> Result<(Scenario, RunOptions)> {
 }
 
 /// Re-runs one finished episode from its run's manifest and checks it reproduces the recorded result.
-fn replay(run: &Path, episode: &str) -> Result<()> {
+fn replay(run: &Path, episode: &str, record: bool) -> Result<()> {
+    if record && !partgrasp::record::AVAILABLE {
+        anyhow::bail!(
+            "--record needs Rerun support: build with `cargo run --release --features rerun -- …`"
+        );
+    }
     let (mut scenario, options) = scenario_from_manifest(run)?;
     if let Some(sensor) = options.sensor {
         scenario.set_sensor(sensor.into());
@@ -432,7 +495,14 @@ fn replay(run: &Path, episode: &str) -> Result<()> {
         .into_iter()
         .find(|r| r.episode_id == episode)
         .with_context(|| format!("{episode} did not finish in {}", run.display()))?;
-    let again = scenario.run_one(spec);
+    let target = record.then(|| RecordTarget {
+        mode: RecordMode::All,
+        dir: run.join("replays"),
+    });
+    let (again, recording) = scenario.run_one_recorded(spec, target.as_ref())?;
+    if let Some(path) = recording {
+        println!("recording: {}", path.display());
+    }
     let strip = |r: &partgrasp::episode::EpisodeRecord| -> Result<serde_json::Value> {
         let mut v = serde_json::to_value(r)?;
         if let Some(o) = v.as_object_mut() {
@@ -664,6 +734,7 @@ fn run(args: RunArgs) -> Result<()> {
         mut only,
         mut sensor,
         mut captures,
+        mut record,
         quiet,
         json,
     } = args;
@@ -677,7 +748,8 @@ fn run(args: RunArgs) -> Result<()> {
     let mut scenario = match &resume {
         Some(dir) => {
             let (scenario, options) = scenario_from_manifest(dir)?;
-            (only, sensor, captures) = (options.only, options.sensor, options.captures);
+            (only, sensor, captures, record) =
+                (options.only, options.sensor, options.captures, options.record);
             scenario
         }
         None => {
@@ -698,6 +770,7 @@ fn run(args: RunArgs) -> Result<()> {
         None => out.unwrap_or_else(|| runs.join(&scenario.name).join(timestamp())),
     };
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    scenario.record = record_target(&dir, record)?;
     if resume.is_none() {
         if dir.join("episodes.jsonl").exists() {
             anyhow::bail!(
@@ -709,6 +782,11 @@ fn run(args: RunArgs) -> Result<()> {
             "only": only,
             "sensor": sensor.and_then(|s| clap::ValueEnum::to_possible_value(&s).map(|v| v.get_name().to_string())),
             "captures": captures,
+            "record": scenario.record.as_ref().map_or("none", |t| match t.mode {
+                RecordMode::All => "all",
+                RecordMode::Failed => "failed",
+                RecordMode::None => "none",
+            }),
         });
         write_manifest(
             &dir,
@@ -778,7 +856,11 @@ fn main() -> Result<()> {
         Command::Objects { command } => objects(command),
         Command::ValidateSensor { seed, json } => validate_sensor(seed, json),
         Command::Report { run } => report_run(&run),
-        Command::Replay { run, episode } => replay(&run, &episode),
+        Command::Replay {
+            run,
+            episode,
+            record,
+        } => replay(&run, &episode, record),
         Command::Compare {
             baseline,
             candidate,

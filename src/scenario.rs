@@ -11,11 +11,12 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use xxhash_rust::xxh3::xxh3_64;
 
-use crate::episode::{run_episode, EpisodeRecord, EpisodeSettings, EpisodeSpec, RobotRig};
+use crate::episode::{run_episode, run_episode_traced, EpisodeRecord, EpisodeSettings, EpisodeSpec, RobotRig};
 use crate::error::{Error, Result};
 use crate::physics::EngineKind;
 use crate::robot::Robot;
-use crate::scene::{Layout, ObjectSpec};
+use crate::record::{RecordMode, RecordTarget, RecordingContext};
+use crate::scene::{Layout, ObjectSpec, Scene};
 use crate::segment::{resolve_part, PromptForm, SegmenterKind};
 use crate::sensor::SensorKind;
 
@@ -99,6 +100,8 @@ pub struct Scenario {
     pub thresholds: ScenarioThresholds,
     /// Robots the scenario names whose folder says `status = "planned"`: reported, not silently skipped.
     pub unavailable_robots: Vec<UnavailableRobot>,
+    /// Recordings to write while running (set by the caller; none by default).
+    pub record: Option<RecordTarget>,
 }
 
 /// A robot a scenario asks for that is not simulated yet.
@@ -291,6 +294,7 @@ impl Scenario {
             file_hash: xxh3_64(text.as_bytes()),
             thresholds: file.thresholds,
             unavailable_robots,
+            record: None,
         })
     }
 
@@ -344,6 +348,44 @@ impl Scenario {
             &self.objects[&spec.object],
             &self.settings,
         )
+    }
+
+    /// Runs one episode and, when `target` asks for it, writes its recording to
+    /// `<target.dir>/<episode id>.rrd` (returned with the record).
+    pub fn run_one_recorded(
+        &self,
+        spec: &EpisodeSpec,
+        target: Option<&RecordTarget>,
+    ) -> Result<(EpisodeRecord, Option<PathBuf>)> {
+        let traced = target.is_some_and(|t| t.mode != RecordMode::None);
+        let object = &self.objects[&spec.object];
+        let rig = &self.rigs[&spec.robot];
+        let (rec, trace) =
+            run_episode_traced(spec, rig, &self.layout, object, &self.settings, traced);
+        let (Some(target), Some(trace)) = (target, trace) else {
+            return Ok((rec, None));
+        };
+        if !target.mode.wants(&rec) {
+            return Ok((rec, None));
+        }
+        std::fs::create_dir_all(&target.dir).map_err(|source| Error::Write {
+            path: target.dir.clone(),
+            source,
+        })?;
+        let path = target.dir.join(format!("{}.rrd", spec.episode_id));
+        // The episode's scene, rebuilt: placement is a pure function of the seed.
+        let scene = Scene::place(&self.layout, object, spec.placement_seed);
+        crate::record::write(
+            &path,
+            &rec,
+            &trace,
+            &RecordingContext {
+                scene: &scene,
+                robot: &rig.robot,
+                target_part: resolve_part(object, &spec.part),
+            },
+        )?;
+        Ok((rec, Some(path)))
     }
 
     /// Runs every episode (in parallel on the current rayon pool), appending each finished record to
@@ -410,7 +452,7 @@ impl Scenario {
                 if let Some(done) = finished.get(&spec.episode_id) {
                     return Ok(done.clone());
                 }
-                let rec = self.run_one(spec);
+                let (rec, _) = self.run_one_recorded(spec, self.record.as_ref())?;
                 let line = serde_json::to_string(&rec).map_err(|e| Error::Write {
                     path: episodes.to_path_buf(),
                     source: std::io::Error::other(e),
