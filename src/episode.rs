@@ -14,11 +14,11 @@ use crate::grasp::{
     GripperModel, View,
 };
 use crate::math::{min_jerk, rotation_from_zy, to_pose, Iso};
-use crate::record::{CaptureTrace, EpisodeTrace, GraspTrace, TraceFrame};
 use crate::physics::invariants::finger_squeeze;
 use crate::physics::{
     EngineKind, InvariantBounds, PhysicsEngine, PhysicsInvariants, PhysicsSettings,
 };
+use crate::record::{CaptureTrace, EpisodeTrace, GraspTrace, TraceFrame};
 use crate::robot::{DlsIk, InverseKinematics, Robot};
 use crate::scene::{Layout, ObjectSpec, Scene};
 use crate::score::{judge, segmentation_iou, ExecutionTrace, FailureReason, ScoreSettings};
@@ -975,7 +975,7 @@ fn observe_and_grasp(
             }
             if traced {
                 let now = e.engine.time();
-                timed_contacts.extend(sample.iter().map(|c| (now, c.clone())));
+                timed_contacts.extend(sample.iter().map(|c| (now, *c)));
             }
             contacts.extend(sample);
         }

@@ -748,8 +748,12 @@ fn run(args: RunArgs) -> Result<()> {
     let mut scenario = match &resume {
         Some(dir) => {
             let (scenario, options) = scenario_from_manifest(dir)?;
-            (only, sensor, captures, record) =
-                (options.only, options.sensor, options.captures, options.record);
+            (only, sensor, captures, record) = (
+                options.only,
+                options.sensor,
+                options.captures,
+                options.record,
+            );
             scenario
         }
         None => {

@@ -11,11 +11,13 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use xxhash_rust::xxh3::xxh3_64;
 
-use crate::episode::{run_episode, run_episode_traced, EpisodeRecord, EpisodeSettings, EpisodeSpec, RobotRig};
+use crate::episode::{
+    run_episode, run_episode_traced, EpisodeRecord, EpisodeSettings, EpisodeSpec, RobotRig,
+};
 use crate::error::{Error, Result};
 use crate::physics::EngineKind;
-use crate::robot::Robot;
 use crate::record::{RecordMode, RecordTarget, RecordingContext};
+use crate::robot::Robot;
 use crate::scene::{Layout, ObjectSpec, Scene};
 use crate::segment::{resolve_part, PromptForm, SegmenterKind};
 use crate::sensor::SensorKind;

@@ -8,7 +8,9 @@ use common::partgrasp;
 
 /// Two grasp20 episodes: one that slips (frying pan, placement 0) and one that succeeds (the
 /// frying pan's placement 1).
+#[cfg(feature = "rerun")]
 const FAILS: &str = "frying_pan-handle-franka_panda-part-p0";
+#[cfg(feature = "rerun")]
 const SUCCEEDS: &str = "frying_pan-handle-franka_panda-part-p1";
 
 #[cfg(not(feature = "rerun"))]
@@ -16,7 +18,14 @@ const SUCCEEDS: &str = "frying_pan-handle-franka_panda-part-p1";
 fn record_without_the_rerun_feature_is_a_clear_error() {
     let dir = tempfile::tempdir().unwrap();
     let out = partgrasp()
-        .args(["run", "scenarios/smoke.toml", "--quiet", "--record", "all", "--out"])
+        .args([
+            "run",
+            "scenarios/smoke.toml",
+            "--quiet",
+            "--record",
+            "all",
+            "--out",
+        ])
         .arg(dir.path().join("run"))
         .output()
         .unwrap();
@@ -30,7 +39,15 @@ fn record_without_the_rerun_feature_is_a_clear_error() {
 fn run(dir: &std::path::Path, only: &str, record: &str) -> std::path::PathBuf {
     let out = dir.join(format!("{only}-{record}"));
     let status = partgrasp()
-        .args(["run", "scenarios/grasp20.toml", "--quiet", "--only", only, "--record", record])
+        .args([
+            "run",
+            "scenarios/grasp20.toml",
+            "--quiet",
+            "--only",
+            only,
+            "--record",
+            record,
+        ])
         .arg("--out")
         .arg(&out)
         .status()
@@ -45,16 +62,25 @@ fn failed_episodes_are_recorded_and_successes_are_not() {
     let dir = tempfile::tempdir().unwrap();
     let failed = run(dir.path(), FAILS, "failed");
     let rrd = failed.join("failures").join(format!("{FAILS}.rrd"));
-    assert!(std::fs::metadata(&rrd).unwrap().len() > 10_000, "{}", rrd.display());
+    assert!(
+        std::fs::metadata(&rrd).unwrap().len() > 10_000,
+        "{}",
+        rrd.display()
+    );
     let ok = run(dir.path(), SUCCEEDS, "failed");
     assert!(!ok.join("failures").exists(), "a success was recorded");
     let all = run(dir.path(), SUCCEEDS, "all");
-    assert!(all.join("recordings").join(format!("{SUCCEEDS}.rrd")).is_file());
+    assert!(all
+        .join("recordings")
+        .join(format!("{SUCCEEDS}.rrd"))
+        .is_file());
     // Recording does not change the outcome: the same record with and without it.
     let line = |d: &std::path::Path| {
         let text = std::fs::read_to_string(d.join("episodes.jsonl")).unwrap();
         let mut v: serde_json::Value = serde_json::from_str(text.lines().next().unwrap()).unwrap();
-        v.as_object_mut().unwrap().retain(|k, _| !k.ends_with("_ms"));
+        v.as_object_mut()
+            .unwrap()
+            .retain(|k, _| !k.ends_with("_ms"));
         v
     };
     let none = run(dir.path(), SUCCEEDS, "none");
@@ -105,7 +131,13 @@ fn recordings_verify_with_the_rerun_cli_and_hold_the_expected_entities() {
         "/episode/prompt",
         "/episode/verdict",
     ] {
-        assert!(listing.contains(entity), "{entity} missing from:\n{listing}");
+        assert!(
+            listing.contains(entity),
+            "{entity} missing from:\n{listing}"
+        );
     }
-    assert!(listing.contains("sim_time"), "no sim_time timeline:\n{listing}");
+    assert!(
+        listing.contains("sim_time"),
+        "no sim_time timeline:\n{listing}"
+    );
 }

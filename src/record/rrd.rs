@@ -74,7 +74,10 @@ fn mesh_archetype(shapes: &[(Iso, SharedShape)], rgb: [u8; 3]) -> Option<rerun::
         if let Some((p, t)) = mesh_of(pose, shape) {
             let base = positions.len() as u32;
             positions.extend(p);
-            triangles.extend(t.into_iter().map(|[a, b, c]| [a + base, b + base, c + base]));
+            triangles.extend(
+                t.into_iter()
+                    .map(|[a, b, c]| [a + base, b + base, c + base]),
+            );
         }
     }
     (!positions.is_empty()).then(|| {
@@ -219,13 +222,9 @@ pub fn write(
             .collect();
         rec.log(
             "world/cloud",
-            &rerun::Points3D::new(
-                c.cloud
-                    .iter()
-                    .map(|p| [p.x as f32, p.y as f32, p.z as f32]),
-            )
-            .with_colors(colors)
-            .with_radii([0.0015f32]),
+            &rerun::Points3D::new(c.cloud.iter().map(|p| [p.x as f32, p.y as f32, p.z as f32]))
+                .with_colors(colors)
+                .with_radii([0.0015f32]),
         )
         .map_err(log_err)?;
     }
@@ -250,8 +249,7 @@ pub fn write(
             };
             rec.log(
                 entity.as_str(),
-                &rerun::Boxes3D::from_centers_and_half_sizes(centers, halves)
-                    .with_colors([color]),
+                &rerun::Boxes3D::from_centers_and_half_sizes(centers, halves).with_colors([color]),
             )
             .map_err(log_err)?;
         }
