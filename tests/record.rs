@@ -136,8 +136,14 @@ fn recordings_verify_with_the_rerun_cli_and_hold_the_expected_entities() {
             "{entity} missing from:\n{listing}"
         );
     }
+    // Timelines show in the chunk headers (`-vv`): everything that moves is on simulated time.
+    let headers = std::process::Command::new(&rerun)
+        .args(["rrd", "print", "-vv"])
+        .arg(&rrd)
+        .output()
+        .unwrap();
     assert!(
-        listing.contains("sim_time"),
-        "no sim_time timeline:\n{listing}"
+        String::from_utf8_lossy(&headers.stdout).contains("index_name: sim_time"),
+        "no sim_time timeline"
     );
 }
