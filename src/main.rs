@@ -529,22 +529,29 @@ fn replay(run: &Path, episode: &str, record: bool) -> Result<()> {
     anyhow::bail!("{episode} did not reproduce:\n  {}", differing.join("\n  "))
 }
 
-/// The `[thresholds]` the run's scenario declared, from its manifest (none if it has no manifest).
-fn manifest_thresholds(run: &Path) -> partgrasp::scenario::ScenarioThresholds {
+/// The run's manifest (None if it has none or it does not parse).
+fn read_manifest(run: &Path) -> Option<serde_json::Value> {
     std::fs::read_to_string(run.join("manifest.json"))
         .ok()
-        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-        .and_then(|m| serde_json::from_value(m["thresholds"].clone()).ok())
-        .unwrap_or_default()
+        .and_then(|t| serde_json::from_str(&t).ok())
 }
 
-/// The robots the run's scenario named but could not run, from its manifest.
-fn manifest_unavailable(run: &Path) -> Vec<partgrasp::scenario::UnavailableRobot> {
-    std::fs::read_to_string(run.join("manifest.json"))
-        .ok()
-        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-        .and_then(|m| serde_json::from_value(m["unavailable_robots"].clone()).ok())
-        .unwrap_or_default()
+/// The report of a run's records, holding what its manifest says about the scenario: the
+/// `[thresholds]` it declared and the robots it could not run.
+fn report_of(run: &Path, records: &[partgrasp::episode::EpisodeRecord]) -> report::Report {
+    let manifest = read_manifest(run);
+    let field = |key: &str| manifest.as_ref().map(|m| m[key].clone());
+    report::Report::new(records)
+        .with_thresholds(
+            field("thresholds")
+                .and_then(|v| serde_json::from_value(v).ok())
+                .unwrap_or_default(),
+        )
+        .with_unavailable(
+            field("unavailable_robots")
+                .and_then(|v| serde_json::from_value(v).ok())
+                .unwrap_or_default(),
+        )
 }
 
 /// A run directory's report (rebuilt from its episodes), or a report.json as written.
@@ -553,9 +560,7 @@ fn load_report(path: &Path) -> Result<report::Report> {
         let episodes = path.join("episodes.jsonl");
         let records = report::read_episodes(&episodes)
             .with_context(|| format!("reading {}", episodes.display()))?;
-        Ok(report::Report::new(&records)
-            .with_thresholds(manifest_thresholds(path))
-            .with_unavailable(manifest_unavailable(path)))
+        Ok(report_of(path, &records))
     } else {
         report::Report::load(path).with_context(|| format!("reading {}", path.display()))
     }
@@ -565,9 +570,7 @@ fn report_run(run: &Path) -> Result<()> {
     let episodes = run.join("episodes.jsonl");
     let records = report::read_episodes(&episodes)
         .with_context(|| format!("reading {}", episodes.display()))?;
-    let summary = report::Report::new(&records)
-        .with_thresholds(manifest_thresholds(run))
-        .with_unavailable(manifest_unavailable(run));
+    let summary = report_of(run, &records);
     summary.write(run, &records)?;
     print!("{}", summary.table());
     println!(
@@ -786,11 +789,7 @@ fn run(args: RunArgs) -> Result<()> {
             "only": only,
             "sensor": sensor.and_then(|s| clap::ValueEnum::to_possible_value(&s).map(|v| v.get_name().to_string())),
             "captures": captures,
-            "record": scenario.record.as_ref().map_or("none", |t| match t.mode {
-                RecordMode::All => "all",
-                RecordMode::Failed => "failed",
-                RecordMode::None => "none",
-            }),
+            "record": scenario.record.as_ref().map_or(RecordMode::None, |t| t.mode),
         });
         write_manifest(
             &dir,

@@ -384,6 +384,7 @@ impl Scenario {
             &RecordingContext {
                 scene: &scene,
                 robot: &rig.robot,
+                gripper: &rig.gripper,
                 target_part: resolve_part(object, &spec.part),
             },
         )?;

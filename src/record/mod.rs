@@ -104,6 +104,8 @@ pub struct EpisodeTrace {
 pub struct RecordingContext<'a> {
     pub scene: &'a Scene,
     pub robot: &'a Robot,
+    /// The gripper the grasps were planned with (drawn at each candidate).
+    pub gripper: &'a crate::grasp::GripperModel,
     pub target_part: Option<usize>,
 }
 

@@ -88,8 +88,7 @@ fn mesh_archetype(shapes: &[(Iso, SharedShape)], rgb: [u8; 3]) -> Option<rerun::
 }
 
 /// Gripper boxes (palm and fingers at `width`) in the TCP frame.
-fn gripper_boxes(context: &RecordingContext, width: f64) -> (Vec<[f32; 3]>, Vec<[f32; 3]>) {
-    let g = crate::grasp::GripperModel::from_robot(context.robot);
+fn gripper_boxes(g: &crate::grasp::GripperModel, width: f64) -> (Vec<[f32; 3]>, Vec<[f32; 3]>) {
     let mut centers = Vec::new();
     let mut halves = Vec::new();
     let mut push = |min: nalgebra::Vector3<f64>, max: nalgebra::Vector3<f64>| {
@@ -234,7 +233,7 @@ pub fn write(
         rec.set_duration_secs(TIMELINE, trace.candidates_time);
         for (rank, g) in trace.candidates.iter().enumerate() {
             let chosen = trace.chosen == Some(rank);
-            let (centers, halves) = gripper_boxes(context, g.width);
+            let (centers, halves) = gripper_boxes(context.gripper, g.width);
             let entity = if chosen {
                 "world/grasp/chosen".to_string()
             } else {

@@ -8,7 +8,7 @@ use nalgebra::{Point3, Vector3};
 use parry3d::shape::SharedShape;
 
 use super::ObjectSpec;
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::math::{rotation_from_zy, Iso};
 use crate::sensor::raycast::{RayImage, SceneGeometry, Surface};
 use crate::sensor::{HitLabel, Intrinsics};
@@ -80,24 +80,7 @@ pub fn write_part_png(object: &ObjectSpec, path: &Path) -> Result<Vec<(String, [
             }
         }
     }
-    let write_err = |e: std::io::Error| Error::Write {
-        path: path.to_path_buf(),
-        source: e,
-    };
-    let file = std::fs::File::create(path).map_err(write_err)?;
-    let mut encoder = png::Encoder::new(
-        std::io::BufWriter::new(file),
-        (w * views.len()) as u32,
-        h as u32,
-    );
-    encoder.set_color(png::ColorType::Rgb);
-    encoder.set_depth(png::BitDepth::Eight);
-    let mut writer = encoder
-        .write_header()
-        .map_err(|e| write_err(std::io::Error::other(e)))?;
-    writer
-        .write_image_data(&rgb)
-        .map_err(|e| write_err(std::io::Error::other(e)))?;
+    crate::sensor::export::write_rgb_png(path, w * views.len(), h, &rgb)?;
     Ok(object
         .parts
         .iter()

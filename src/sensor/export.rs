@@ -43,6 +43,18 @@ pub fn write_grey_png(path: &Path, width: usize, height: usize, pixels: &[u8]) -
     write_png(path, width, height, png::BitDepth::Eight, pixels)
 }
 
+/// An 8-bit RGB image, row-major `[r, g, b]` triples (`partgrasp objects show`).
+pub fn write_rgb_png(path: &Path, width: usize, height: usize, rgb: &[u8]) -> Result<()> {
+    encode_png(
+        path,
+        width,
+        height,
+        png::ColorType::Rgb,
+        png::BitDepth::Eight,
+        rgb,
+    )
+}
+
 fn write_png(
     path: &Path,
     width: usize,
@@ -50,9 +62,20 @@ fn write_png(
     depth: png::BitDepth,
     data: &[u8],
 ) -> Result<()> {
+    encode_png(path, width, height, png::ColorType::Grayscale, depth, data)
+}
+
+fn encode_png(
+    path: &Path,
+    width: usize,
+    height: usize,
+    color: png::ColorType,
+    depth: png::BitDepth,
+    data: &[u8],
+) -> Result<()> {
     let file = File::create(path).map_err(write_err(path))?;
     let mut encoder = png::Encoder::new(BufWriter::new(file), width as u32, height as u32);
-    encoder.set_color(png::ColorType::Grayscale);
+    encoder.set_color(color);
     encoder.set_depth(depth);
     let mut writer = encoder.write_header().map_err(png_err(path))?;
     writer.write_image_data(data).map_err(png_err(path))?;
