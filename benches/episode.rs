@@ -8,7 +8,8 @@ use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Point3;
-use partgrasp::grasp::{AntipodalGenerator, GraspGenerator, GraspRequest};
+use partgrasp::episode::HandGeometry;
+use partgrasp::grasp::{AntipodalGenerator, DexterousGenerator, GraspGenerator, GraspRequest};
 use partgrasp::scenario::Scenario;
 use partgrasp::scene::Scene;
 use partgrasp::segment::{OracleSegmenter, PartSegmenter, Prompt};
@@ -71,27 +72,32 @@ fn benches(c: &mut Criterion) {
     g.finish();
 
     // The observation the episode captures: the object placed, the robot at its observation pose.
-    let rig = &s.rigs["franka_panda"];
-    let object = &s.objects["mug"];
-    let scene = Scene::place(&s.layout, object, 1);
-    let links = rig.robot.world_link_poses(&rig.observe_q);
-    let camera = links[rig.robot.camera_link];
-    let geometry = SceneGeometry::new(&scene, &scene.world_from_object, &rig.robot, &links);
-    // Depth models have their own benches (benches/sensor.rs); this one only needs a cloud.
-    let sensor = IdealDepthCamera::d415(848, 480);
-    let (frame, labels) = sensor.capture(&geometry, &camera, 0);
-    let (cloud, truth) = back_project(
-        &frame,
-        &labels,
-        &camera,
-        s.layout.table.top_height,
-        s.layout.workspace.center_xy,
-        &s.settings.cloud,
-    );
-    let mask = OracleSegmenter::new(object, &truth)
-        .segment(&cloud, &Prompt::parse("handle").expect("prompt"))
-        .expect("mask");
-    let generator = AntipodalGenerator::new(rig.gripper.clone(), s.settings.grasp.clone());
+    let observe = |s: &Scenario, robot: &str| {
+        let rig = &s.rigs[robot];
+        let object = &s.objects["mug"];
+        let scene = Scene::place(&s.layout, object, 1);
+        let links = rig.robot.world_link_poses(&rig.observe_q);
+        let camera = links[rig.robot.camera_link];
+        let geometry = SceneGeometry::new(&scene, &scene.world_from_object, &rig.robot, &links);
+        // Depth models have their own benches (benches/sensor.rs); this one only needs a cloud.
+        let sensor = IdealDepthCamera::d415(848, 480);
+        let (frame, labels) = sensor.capture(&geometry, &camera, 0);
+        let (cloud, truth) = back_project(
+            &frame,
+            &labels,
+            &camera,
+            s.layout.table.top_height,
+            s.layout.workspace.center_xy,
+            &s.settings.cloud,
+        );
+        let mask = OracleSegmenter::new(object, &truth)
+            .segment(&cloud, &Prompt::parse("handle").expect("prompt"))
+            .expect("mask");
+        (cloud, mask, camera)
+    };
+    let mut g = c.benchmark_group("grasp");
+    g.sample_size(20);
+    let (cloud, mask, camera) = observe(&s, "franka_panda");
     let request = GraspRequest {
         cloud: &cloud,
         mask: &mask,
@@ -100,9 +106,32 @@ fn benches(c: &mut Criterion) {
         view: None,
         seed: 3,
     };
-    let mut g = c.benchmark_group("grasp");
-    g.sample_size(20);
+    let HandGeometry::ParallelJaw(gripper) = &s.rigs["franka_panda"].hand else {
+        panic!("the Franka has a parallel jaw");
+    };
+    let generator = AntipodalGenerator::new(gripper.clone(), s.settings.grasp.clone());
     g.bench_function("antipodal_mug_handle", |b| {
+        b.iter(|| generator.generate(&request))
+    });
+    // The dexterous generator on the UR5e + Shadow Hand's view of the same mug.
+    let shadow =
+        Scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/shadow-quick.toml"))
+            .expect("shadow-quick");
+    let (cloud, mask, camera) = observe(&shadow, "ur5e_shadow");
+    let request = GraspRequest {
+        cloud: &cloud,
+        mask: &mask,
+        viewpoint: Point3::from(camera.translation.vector),
+        table_height: shadow.layout.table.top_height,
+        view: None,
+        seed: 3,
+    };
+    let HandGeometry::Dexterous(hand) = &shadow.rigs["ur5e_shadow"].hand else {
+        panic!("the UR5e carries a dexterous hand");
+    };
+    let generator = DexterousGenerator::new(hand.clone(), shadow.settings.dexterous.clone());
+    g.sample_size(10);
+    g.bench_function("dexterous_mug_handle", |b| {
         b.iter(|| generator.generate(&request))
     });
     g.finish();

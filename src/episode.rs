@@ -13,15 +13,18 @@ use crate::grasp::{
     AntipodalGenerator, AntipodalSettings, GraspCandidate, GraspGenerator, GraspRequest,
     GripperModel, View,
 };
+use crate::grasp::{DexterousGenerator, DexterousSettings, HandModel};
 use crate::math::{min_jerk, rotation_from_zy, to_pose, Iso};
 use crate::physics::invariants::finger_squeeze;
 use crate::physics::{
     EngineKind, InvariantBounds, PhysicsEngine, PhysicsInvariants, PhysicsSettings,
 };
 use crate::record::{CaptureTrace, EpisodeTrace, GraspTrace, TraceFrame};
-use crate::robot::{DlsIk, InverseKinematics, Robot};
+use crate::robot::{InverseKinematics, Robot};
 use crate::scene::{Layout, ObjectSpec, Scene};
-use crate::score::{judge, segmentation_iou, ExecutionTrace, FailureReason, ScoreSettings};
+use crate::score::{
+    judge, segmentation_iou, ExecutionTrace, FailureReason, GripRule, ScoreSettings,
+};
 use crate::segment::{
     resolve_part, OracleSegmenter, PartSegmenter, Prompt, PromptForm, SegmenterKind,
 };
@@ -104,20 +107,40 @@ pub struct EpisodeSettings {
     pub stop_after_capture: bool,
     pub cloud: CloudSettings,
     pub grasp: AntipodalSettings,
+    /// The dexterous generator's settings (`[settings.dexterous]`), for robots with a hand.
+    pub dexterous: DexterousSettings,
     pub score: ScoreSettings,
     pub motion: MotionSettings,
     /// Bounds of the per-episode physics invariants; crossing one scores the episode `sim_fault`.
     pub invariants: InvariantBounds,
 }
 
-/// A robot prepared for episodes in one layout: mounted, with its gripper model and observation pose.
+/// What the grasp generators know about the end effector.
 #[derive(Debug, Clone)]
+pub enum HandGeometry {
+    ParallelJaw(GripperModel),
+    Dexterous(HandModel),
+}
+
+/// A robot prepared for episodes in one layout: mounted, with its gripper model and observation pose.
+#[derive(Clone)]
 pub struct RobotRig {
     pub robot: Robot,
-    pub gripper: GripperModel,
+    pub hand: HandGeometry,
     /// Full joint vector at the observation pose.
     pub observe_q: Vec<f64>,
+    /// Links whose contacts are finger contacts for scoring (a parallel jaw's two fingers).
     pub finger_links: Vec<usize>,
+    pub ik: std::sync::Arc<dyn InverseKinematics + Send + Sync>,
+}
+
+impl std::fmt::Debug for RobotRig {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RobotRig")
+            .field("robot", &self.robot.name)
+            .field("observe_q", &self.observe_q)
+            .finish_non_exhaustive()
+    }
 }
 
 impl RobotRig {
@@ -133,14 +156,29 @@ impl RobotRig {
         let world_from_tcp = world_from_camera * robot.tcp_from_camera().inverse();
         let base_from_tcp = base.inverse() * world_from_tcp;
         let seed = robot.arm_q(&robot.home);
-        let arm_q = DlsIk::default().solve(&robot.model, &robot.arm, &base_from_tcp, &seed, 0)?;
-        let observe_q = robot.full_q(&arm_q, robot.gripper.max_width);
-        let finger_links = robot.finger_joints().map(|j| j.child).collect();
+        let ik: std::sync::Arc<dyn InverseKinematics + Send + Sync> = robot.ik()?.into();
+        let arm_q = ik.solve(&robot.model, &robot.arm, &base_from_tcp, &seed, 0)?;
+        let observe_q = robot.with_hand(&arm_q, &robot.open_hand());
+        let (hand, finger_links) = match robot.dexterous() {
+            None => (
+                HandGeometry::ParallelJaw(GripperModel::from_robot(&robot).ok_or_else(|| {
+                    crate::error::Error::Kinematics {
+                        message: format!("{} has neither a gripper nor a hand", robot.name),
+                    }
+                })?),
+                robot.finger_joints().map(|j| j.child).collect(),
+            ),
+            Some(_) => (
+                HandGeometry::Dexterous(HandModel::from_robot(&robot)?),
+                Vec::new(),
+            ),
+        };
         Ok(RobotRig {
-            gripper: GripperModel::from_robot(&robot),
+            hand,
             robot,
             observe_q,
             finger_links,
+            ik,
         })
     }
 }
@@ -262,13 +300,19 @@ fn ms(t: Instant) -> f64 {
     (t.elapsed().as_secs_f64() * 1e3 * 1000.0).round() / 1000.0
 }
 
-/// A planned grasp: arm configurations for the pregrasp, the straight approach and the lift.
+/// A planned grasp: arm configurations for the pregrasp, the straight approach and the lift, and the
+/// hand's configurations (full joint vectors; arm entries unused).
 #[derive(Debug, Clone)]
 pub struct GraspPlan {
     pub pregrasp: Vec<f64>,
     pub approach: Vec<Vec<f64>>,
     pub lift: Vec<Vec<f64>>,
+    /// A parallel jaw's opening (0 for a dexterous hand).
     pub width: f64,
+    /// The hand during pregrasp and approach.
+    pub open_hand: Vec<f64>,
+    /// Where closing heads (each finger of a dexterous hand stops on contact).
+    pub closed_hand: Vec<f64>,
 }
 
 #[derive(Debug)]
@@ -280,7 +324,7 @@ enum PlanError {
 /// Straight tool line from `start` to `end` (base frame), as IK waypoints seeded one from the next.
 fn line_ik(
     robot: &Robot,
-    ik: &DlsIk,
+    ik: &dyn InverseKinematics,
     start: &Iso,
     end: &Iso,
     seed: &[f64],
@@ -314,8 +358,8 @@ fn line_ik(
 }
 
 /// Lowest point of the robot's links (except the base group) over the table top (m).
-fn table_clearance(robot: &Robot, arm_q: &[f64], width: f64, table_height: f64) -> f64 {
-    let q = robot.full_q(arm_q, width);
+fn table_clearance(robot: &Robot, arm_q: &[f64], hand: &[f64], table_height: f64) -> f64 {
+    let q = robot.with_hand(arm_q, hand);
     let poses = robot.world_link_poses(&q);
     let base_group = robot.model.rigid_group(0);
     let mut lowest = f64::INFINITY;
@@ -341,15 +385,31 @@ fn plan_grasp(
     rng: u64,
 ) -> std::result::Result<GraspPlan, PlanError> {
     let robot = &rig.robot;
-    let ik = DlsIk::default();
+    let ik = rig.ik.as_ref();
     let base_from_world = robot.world_from_base.inverse();
     let flip = Iso::rotation(Vector3::z() * std::f64::consts::PI);
     let mut last_err = PlanError::Unreachable("no IK solution".into());
     let mut plans = Vec::new();
+    let (open_hand, closed_hand) = match &candidate.hand {
+        Some(h) => (h.open.clone(), h.closed.clone()),
+        None => (
+            robot.hand_for_width(candidate.width),
+            robot.hand_for_width(0.0),
+        ),
+    };
     // A parallel jaw is symmetric under a half turn about the approach: try both, keep the nearer.
-    for (k, variant) in [Iso::identity(), flip].iter().enumerate() {
+    // A hand is not.
+    let variants: &[Iso] = if candidate.hand.is_some() {
+        &[Iso::identity()]
+    } else {
+        &[Iso::identity(), flip]
+    };
+    for (k, variant) in variants.iter().enumerate() {
         let world_from_tcp = candidate.world_from_tcp * variant;
-        let approach = world_from_tcp.rotation * Vector3::z();
+        let approach = candidate
+            .hand
+            .as_ref()
+            .map_or(world_from_tcp.rotation * Vector3::z(), |h| h.approach);
         let grasp = base_from_world * world_from_tcp;
         let pre = base_from_world
             * Iso::from_parts(
@@ -372,7 +432,7 @@ fn plan_grasp(
         };
         let approach_q = match line_ik(
             robot,
-            &ik,
+            ik,
             &pre,
             &grasp,
             &pregrasp,
@@ -391,7 +451,7 @@ fn plan_grasp(
             .unwrap_or_else(|| pregrasp.clone());
         let lift_q = match line_ik(
             robot,
-            &ik,
+            ik,
             &grasp,
             &lifted,
             &grasp_q,
@@ -407,7 +467,7 @@ fn plan_grasp(
         let clearance = std::iter::once(&pregrasp)
             .chain(&approach_q)
             .chain(&lift_q)
-            .map(|q| table_clearance(robot, q, candidate.width, table_height))
+            .map(|q| table_clearance(robot, q, &open_hand, table_height))
             .fold(f64::INFINITY, f64::min);
         if clearance < 0.002 {
             last_err = PlanError::Collision(format!(
@@ -428,6 +488,8 @@ fn plan_grasp(
                 approach: approach_q,
                 lift: lift_q,
                 width: candidate.width,
+                open_hand: open_hand.clone(),
+                closed_hand: closed_hand.clone(),
             },
         ));
     }
@@ -442,9 +504,9 @@ fn plan_grasp(
 struct Executor<'a> {
     engine: Box<dyn PhysicsEngine>,
     rig: &'a RobotRig,
-    /// Last commanded arm configuration and finger opening.
+    /// Last commanded arm configuration and hand (a full joint vector, arm entries unused).
     arm_cmd: Vec<f64>,
-    width_cmd: f64,
+    hand_cmd: Vec<f64>,
     max_penetration: f64,
     /// Where the deepest penetration happened: robot link, object part, phase.
     deepest: Option<(usize, usize, &'static str)>,
@@ -460,20 +522,19 @@ struct Executor<'a> {
 }
 
 #[derive(Clone, Copy)]
-enum Fingers {
-    Hold(f64),
-    Ramp { from: f64, to: f64 },
+enum Fingers<'h> {
+    Hold(&'h [f64]),
+    Ramp { from: &'h [f64], to: &'h [f64] },
 }
 
 impl Executor<'_> {
-    fn command(&mut self, arm_q: &[f64], arm_qd: &[f64], width: f64, width_rate: f64) {
+    fn command(&mut self, arm_q: &[f64], arm_qd: &[f64], hand: &[f64], hand_rate: &[f64]) {
         let robot = &self.rig.robot;
-        let q = robot.full_q(arm_q, width);
-        // full_q splits a width into the two finger joints; a width rate splits the same way.
-        let qd = robot.full_q(arm_qd, width_rate);
+        let q = robot.with_hand(arm_q, hand);
+        let qd = robot.with_hand(arm_qd, hand_rate);
         self.engine.set_joint_targets(&q, &qd);
         self.arm_cmd = arm_q.to_vec();
-        self.width_cmd = width;
+        self.hand_cmd = hand.to_vec();
     }
 
     fn step(&mut self) -> Result<()> {
@@ -512,10 +573,11 @@ impl Executor<'_> {
     /// fingers. `None` unless every finger touches the object.
     fn grip_forces(&self, contacts: &[crate::physics::Contact]) -> Option<(f64, f64)> {
         let robot = &self.rig.robot;
+        robot.gripper()?;
         let measured =
             finger_squeeze(robot, &self.engine.link_poses(), contacts, self.engine.dt())?;
         let q = self.engine.joint_positions();
-        let target = robot.full_q(&self.arm_cmd, self.width_cmd);
+        let target = robot.with_hand(&self.arm_cmd, &self.hand_cmd);
         let commanded: Vec<f64> = robot
             .finger_joints()
             .filter_map(|j| {
@@ -560,21 +622,81 @@ impl Executor<'_> {
                 .zip(b)
                 .map(|(a, b)| (b - a) * segments as f64 * ds / duration)
                 .collect();
-            let (w, wd) = match fingers {
-                Fingers::Hold(w) => (w, 0.0),
-                Fingers::Ramp { from, to } => (from + (to - from) * s, (to - from) * ds / duration),
+            let (w, wd): (Vec<f64>, Vec<f64>) = match fingers {
+                Fingers::Hold(w) => (w.to_vec(), vec![0.0; w.len()]),
+                Fingers::Ramp { from, to } => from
+                    .iter()
+                    .zip(to)
+                    .map(|(&from, &to)| (from + (to - from) * s, (to - from) * ds / duration))
+                    .unzip(),
             };
-            self.command(&q, &qd, w, wd);
+            self.command(&q, &qd, &w, &wd);
             self.step()?;
             each(self);
         }
         Ok(())
     }
 
+    /// Closes a dexterous hand from `open` towards `closed`: every finger moves at the same rate, and
+    /// each stops where it is once one of its servos pushes with `stop_effort_fraction` of its effort
+    /// limit (it is blocked: on the object, or on another finger), so a finger that touches first does
+    /// not shove the object towards the others. A stopped finger keeps its command, and so keeps
+    /// squeezing with that effort through lift and hold.
+    fn close_hand(
+        &mut self,
+        hand: &crate::robot::DexterousHand,
+        open: &[f64],
+        closed: &[f64],
+        duration: f64,
+    ) -> Result<()> {
+        let rig = self.rig;
+        let robot = &rig.robot;
+        let dt = self.engine.dt();
+        let steps = (duration / dt).ceil().max(1.0) as usize;
+        let arm = self.arm_cmd.clone();
+        let arm_rate = vec![0.0; arm.len()];
+        let mut progress = vec![0.0f64; hand.fingers.len()];
+        let mut stopped = vec![false; hand.fingers.len()];
+        let mut cmd = open.to_vec();
+        let joints: Vec<Vec<&crate::robot::Joint>> = hand
+            .fingers
+            .iter()
+            .map(|f| f.joints.iter().map(|&k| &robot.model.joints[k]).collect())
+            .collect();
+        for _ in 0..steps {
+            let mut rate = vec![0.0; cmd.len()];
+            for (f, finger) in hand.fingers.iter().enumerate() {
+                if stopped[f] || progress[f] >= 1.0 {
+                    continue;
+                }
+                progress[f] = (progress[f] + 1.0 / steps as f64).min(1.0);
+                for &d in &finger.dofs {
+                    cmd[d] = open[d] + (closed[d] - open[d]) * progress[f];
+                    rate[d] = (closed[d] - open[d]) / duration;
+                }
+            }
+            self.command(&arm, &arm_rate, &cmd, &rate);
+            self.step()?;
+            let q = self.engine.joint_positions();
+            for (f, js) in joints.iter().enumerate() {
+                let pushing = js.iter().any(|j| {
+                    j.dof.is_some_and(|d| {
+                        (robot.control.finger_stiffness * (cmd[d] - q[d])).abs()
+                            >= hand.stop_effort_fraction * j.effort
+                    })
+                });
+                stopped[f] |= pushing;
+            }
+        }
+        let zero = vec![0.0; cmd.len()];
+        self.command(&arm, &arm_rate, &cmd, &zero);
+        Ok(())
+    }
+
     fn pause(&mut self, duration: f64, each: impl FnMut(&Self)) -> Result<()> {
         let q = self.arm_cmd.clone();
-        let w = self.width_cmd;
-        self.follow(&[q.clone(), q], duration, Fingers::Hold(w), each)
+        let w = self.hand_cmd.clone();
+        self.follow(&[q.clone(), q], duration, Fingers::Hold(&w), each)
     }
 
     /// A joint-space move to `target`, timed so the peak joint speed stays under the limit.
@@ -757,7 +879,7 @@ fn run_stages(
         engine,
         rig,
         arm_cmd: robot.arm_q(&robot.home),
-        width_cmd: robot.gripper.max_width,
+        hand_cmd: robot.open_hand(),
         max_penetration: 0.0,
         deepest: None,
         phase: "settle",
@@ -811,7 +933,8 @@ fn observe_and_grasp(
     ex.pause(motion.settle, |_| {})?;
     let observe_arm = robot.arm_q(&rig.observe_q);
     ex.phase = "observe";
-    ex.move_to(&observe_arm, Fingers::Hold(robot.gripper.max_width))?;
+    let open = robot.open_hand();
+    ex.move_to(&observe_arm, Fingers::Hold(&open))?;
     ex.pause(motion.observe_pause, |_| {})?;
     rec.settle_ms = ms(t);
 
@@ -845,13 +968,13 @@ fn observe_and_grasp(
     let plan = &chosen.plan;
     // Execute: pregrasp, straight approach, close, lift, hold.
     let t = Instant::now();
-    let width = plan.width;
     ex.phase = "pregrasp";
+    let from = ex.hand_cmd.clone();
     ex.move_to(
         &plan.pregrasp,
         Fingers::Ramp {
-            from: ex.width_cmd,
-            to: width,
+            from: &from,
+            to: &plan.open_hand,
         },
     )?;
     let approach_len = motion.pregrasp_distance;
@@ -859,21 +982,24 @@ fn observe_and_grasp(
     ex.follow(
         &plan.approach,
         ex.tool_duration(approach_len),
-        Fingers::Hold(width),
+        Fingers::Hold(&plan.open_hand),
         |_| {},
     )?;
     let push =
         (ex.engine.object_pose().translation.vector - object_at_capture.translation.vector).norm();
     ex.phase = "close";
-    ex.follow(
-        &[ex.arm_cmd.clone(), ex.arm_cmd.clone()],
-        motion.close_time,
-        Fingers::Ramp {
-            from: width,
-            to: 0.0,
-        },
-        |_| {},
-    )?;
+    match robot.dexterous() {
+        None => ex.follow(
+            &[ex.arm_cmd.clone(), ex.arm_cmd.clone()],
+            motion.close_time,
+            Fingers::Ramp {
+                from: &plan.open_hand,
+                to: &plan.closed_hand,
+            },
+            |_| {},
+        )?,
+        Some(hand) => ex.close_hand(hand, &plan.open_hand, &plan.closed_hand, motion.close_time)?,
+    }
     ex.pause(motion.close_pause, |_| {})?;
     // Lift and slip are measured at the grasped point: the object point at the TCP (between the pads)
     // once the fingers have closed, followed through lift and hold. The object's origin would count a
@@ -882,10 +1008,11 @@ fn observe_and_grasp(
     let object_from_tcp = ex.engine.object_pose().inverse() * ex.world_from_tcp();
     let grasped_point = Point3::from(object_from_tcp.translation.vector);
     ex.phase = "lift";
+    let closed = ex.hand_cmd.clone();
     ex.follow(
         &plan.lift,
         ex.tool_duration(motion.lift_height),
-        Fingers::Hold(0.0),
+        Fingers::Hold(&closed),
         |_| {},
     )?;
     let mut slip: f64 = 0.0;
@@ -940,7 +1067,11 @@ fn observe_and_grasp(
         approach_push: push,
         hold_contacts: contacts,
     };
-    let verdict = judge(&trace, target_part, &rig.finger_links, &settings.score);
+    let grip = match robot.dexterous() {
+        None => GripRule::Fingers(&rig.finger_links),
+        Some(hand) => GripRule::Opposition(hand),
+    };
+    let verdict = judge(&trace, target_part, grip, &settings.score);
     rec.lifted = verdict.lifted;
     rec.on_part = verdict.on_part;
     rec.success = verdict.failure.is_none();
@@ -1091,7 +1222,15 @@ fn perceive_and_plan(
 
     // Propose grasps.
     let t = Instant::now();
-    let generator = AntipodalGenerator::new(rig.gripper.clone(), settings.grasp.clone());
+    let generator: Box<dyn GraspGenerator> = match &rig.hand {
+        HandGeometry::ParallelJaw(g) => {
+            Box::new(AntipodalGenerator::new(g.clone(), settings.grasp.clone()))
+        }
+        HandGeometry::Dexterous(h) => Box::new(DexterousGenerator::new(
+            h.clone(),
+            settings.dexterous.clone(),
+        )),
+    };
     let candidates = generator.generate(&GraspRequest {
         cloud: &cloud,
         mask: &mask,
@@ -1112,20 +1251,21 @@ fn perceive_and_plan(
             .map(|c| GraspTrace {
                 world_from_tcp: c.world_from_tcp,
                 width: c.width,
+                hand: c.hand.as_ref().map(|h| h.grasp.clone()),
             })
             .collect();
     }
     if candidates.is_empty() {
         rec.fail(
             FailureReason::NoGrasp,
-            "no collision-free antipodal grasp on the mask",
+            format!("no collision-free {} grasp on the mask", generator.name()),
         );
         return Ok(None);
     }
 
     // Plan: the first candidate, in rank order, with a reachable and table-free motion.
     let t = Instant::now();
-    let current = robot.full_q(&ex.arm_cmd, ex.width_cmd);
+    let current = robot.with_hand(&ex.arm_cmd, &ex.hand_cmd);
     let mut chosen = None;
     let mut last = None;
     for (rank, c) in candidates.iter().take(motion.max_candidates).enumerate() {

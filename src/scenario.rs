@@ -60,6 +60,10 @@ struct ScenarioFile {
     #[serde(default = "default_robots_dir")]
     robots_dir: PathBuf,
     robots: Vec<String>,
+    /// Run robots whose `robot.toml` says `status = "experimental"` (built, below their issue's
+    /// target); without this they are reported as not run, with their reason.
+    #[serde(default)]
+    experimental_robots: bool,
     #[serde(default)]
     segmenter: SegmenterKind,
     #[serde(default)]
@@ -101,7 +105,8 @@ pub struct Scenario {
     /// xxh3 of the scenario file's bytes.
     pub file_hash: u64,
     pub thresholds: ScenarioThresholds,
-    /// Robots the scenario names whose folder says `status = "planned"`: reported, not silently skipped.
+    /// Robots the scenario names whose folder says `status = "planned"` (or `"experimental"`, unless the
+    /// scenario sets `experimental_robots`): reported, not silently skipped.
     pub unavailable_robots: Vec<UnavailableRobot>,
     /// Recordings to write while running (set by the caller; none by default).
     pub record: Option<RecordTarget>,
@@ -225,7 +230,8 @@ impl Scenario {
             let status: RobotStatus = crate::error::read_toml(&robot_toml)?;
             match status.status.as_deref() {
                 None | Some("available") => {}
-                Some("planned") => {
+                Some("experimental") if file.experimental_robots => {}
+                Some("planned" | "experimental") => {
                     unavailable_robots.push(UnavailableRobot {
                         robot: name.clone(),
                         reason: status
@@ -238,7 +244,7 @@ impl Scenario {
                     return Err(Error::invalid(
                         &robot_toml,
                         "status",
-                        format!("`available` or `planned`, not `{other}`"),
+                        format!("`available`, `experimental` or `planned`, not `{other}`"),
                     ))
                 }
             }
@@ -432,7 +438,7 @@ impl Scenario {
             &RecordingContext {
                 scene: &scene,
                 robot: &rig.robot,
-                gripper: &rig.gripper,
+                hand: &rig.hand,
                 target_part: resolve_part(object, &spec.part),
             },
         )?;

@@ -2,6 +2,7 @@
 //! and whether every robot–object contact during the hold lay on the intended part with contacts on both
 //! fingers (a lift on the wrong part, or a touch that only looks like a grasp, is not a success).
 
+use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use crate::physics::Contact;
@@ -108,30 +109,62 @@ pub struct Verdict {
     pub failure: Option<FailureReason>,
 }
 
-/// The physical verdict. `finger_links` are the links whose contacts count as finger contacts; each of
-/// the first two must touch the target part for a grasp to count as opposing.
+/// Which contacts make a grasp an opposing grip on the part.
+#[derive(Debug, Clone, Copy)]
+pub enum GripRule<'a> {
+    /// A parallel jaw: each of these finger links (the first two) must touch the target part.
+    Fingers(&'a [usize]),
+    /// A dexterous hand: a thumb link and a finger or palm link must both touch the target part and
+    /// push against each other (their mean contact normals more than 90° apart).
+    Opposition(&'a crate::robot::DexterousHand),
+}
+
+/// The physical verdict: lifted (risen, clear of the table, not slipped), and on the part (every
+/// contact on the target part, and an opposing grip by `grip`'s rule).
 pub fn judge(
     trace: &ExecutionTrace,
     target_part: usize,
-    finger_links: &[usize],
+    grip: GripRule,
     settings: &ScoreSettings,
 ) -> Verdict {
     let lifted = trace.rise_end >= settings.min_rise
         && trace.clearance_end >= settings.min_clearance
         && trace.hold_slip <= settings.max_hold_slip;
     let off_part = trace.hold_contacts.iter().any(|c| c.part != target_part);
-    let fingers_on_part = finger_links
-        .iter()
-        .filter(|&&l| {
-            trace
-                .hold_contacts
+    let opposing = match grip {
+        GripRule::Fingers(finger_links) => {
+            let fingers_on_part = finger_links
                 .iter()
-                .any(|c| c.robot_link == l && c.part == target_part)
-        })
-        .count();
-    let on_part = !trace.hold_contacts.is_empty()
-        && !off_part
-        && fingers_on_part >= 2.min(finger_links.len());
+                .filter(|&&l| {
+                    trace
+                        .hold_contacts
+                        .iter()
+                        .any(|c| c.robot_link == l && c.part == target_part)
+                })
+                .count();
+            fingers_on_part >= 2.min(finger_links.len())
+        }
+        GripRule::Opposition(hand) => {
+            let mean_normal = |thumb: bool| {
+                let n: Vector3<f64> = trace
+                    .hold_contacts
+                    .iter()
+                    .filter(|c| c.part == target_part)
+                    .filter(|c| {
+                        hand.finger_of_link(c.robot_link)
+                            .map_or(!thumb, |f| hand.fingers[f].thumb == thumb)
+                    })
+                    .map(|c| c.normal_into_object)
+                    .sum();
+                (n.norm() > 0.0).then(|| n.normalize())
+            };
+            match (mean_normal(true), mean_normal(false)) {
+                (Some(t), Some(o)) => t.dot(&o) < 0.0,
+                _ => false,
+            }
+        }
+    };
+    let on_part = !trace.hold_contacts.is_empty() && !off_part && opposing;
     let failure = if !lifted {
         if trace.approach_push > settings.max_approach_push {
             Some(FailureReason::Collision)
@@ -169,6 +202,71 @@ mod tests {
         }
     }
 
+    fn two_finger_hand() -> crate::robot::DexterousHand {
+        let finger = |name: &str, thumb: bool, link: usize| crate::robot::Finger {
+            name: name.into(),
+            thumb,
+            joints: vec![link],
+            dofs: vec![link],
+            links: vec![link],
+        };
+        crate::robot::DexterousHand {
+            palm_link: 1,
+            fingers: vec![finger("th", true, 5), finger("ff", false, 6)],
+            fixed_dofs: Vec::new(),
+            stop_effort_fraction: 0.9,
+            preshapes: Vec::new(),
+        }
+    }
+
+    fn contact_along(link: usize, part: usize, normal: Vector3<f64>) -> Contact {
+        Contact {
+            normal_into_object: normal,
+            ..contact(link, part)
+        }
+    }
+
+    /// A hand holds by opposition: thumb against a finger (or the palm), pushing from opposite sides.
+    #[test]
+    fn hand_grip_needs_the_thumb_opposing_a_finger_or_the_palm() {
+        let hand = two_finger_hand();
+        let lifted = |contacts: Vec<Contact>| ExecutionTrace {
+            rise_end: 0.15,
+            clearance_end: 0.1,
+            hold_contacts: contacts,
+            ..Default::default()
+        };
+        let s = ScoreSettings::default();
+        let x = Vector3::x();
+        let opposed = lifted(vec![contact_along(5, 1, x), contact_along(6, 1, -x)]);
+        assert_eq!(
+            judge(&opposed, 1, GripRule::Opposition(&hand), &s).failure,
+            None
+        );
+        // Palm (link 1, in no finger) against the thumb counts too.
+        let palm = lifted(vec![contact_along(5, 1, x), contact_along(1, 1, -x)]);
+        assert!(judge(&palm, 1, GripRule::Opposition(&hand), &s).on_part);
+        // Both pushing the same way: wedged, not gripped.
+        let same = lifted(vec![contact_along(5, 1, x), contact_along(6, 1, x)]);
+        assert_eq!(
+            judge(&same, 1, GripRule::Opposition(&hand), &s).failure,
+            Some(FailureReason::Slipped)
+        );
+        // No thumb contact at all.
+        let fingers_only = lifted(vec![contact_along(6, 1, x), contact_along(1, 1, -x)]);
+        assert!(!judge(&fingers_only, 1, GripRule::Opposition(&hand), &s).on_part);
+        // A finger on another part: wrong part.
+        let off = lifted(vec![
+            contact_along(5, 1, x),
+            contact_along(6, 1, -x),
+            contact_along(6, 0, -x),
+        ]);
+        assert_eq!(
+            judge(&off, 1, GripRule::Opposition(&hand), &s).failure,
+            Some(FailureReason::WrongPart)
+        );
+    }
+
     #[test]
     fn lift_with_both_fingers_on_part_succeeds() {
         let t = ExecutionTrace {
@@ -177,7 +275,12 @@ mod tests {
             hold_contacts: vec![contact(10, 1), contact(11, 1)],
             ..Default::default()
         };
-        let v = judge(&t, 1, &[10, 11], &ScoreSettings::default());
+        let v = judge(
+            &t,
+            1,
+            GripRule::Fingers(&[10, 11]),
+            &ScoreSettings::default(),
+        );
         assert_eq!(
             v,
             Verdict {
@@ -197,7 +300,13 @@ mod tests {
             ..Default::default()
         };
         assert_eq!(
-            judge(&t, 1, &[10, 11], &ScoreSettings::default()).failure,
+            judge(
+                &t,
+                1,
+                GripRule::Fingers(&[10, 11]),
+                &ScoreSettings::default()
+            )
+            .failure,
             Some(FailureReason::WrongPart)
         );
     }
@@ -211,7 +320,12 @@ mod tests {
             hold_contacts: vec![contact(10, 1)],
             ..Default::default()
         };
-        let v = judge(&t, 1, &[10, 11], &ScoreSettings::default());
+        let v = judge(
+            &t,
+            1,
+            GripRule::Fingers(&[10, 11]),
+            &ScoreSettings::default(),
+        );
         assert!(!v.on_part);
         assert!(v.failure.is_some());
     }
@@ -225,7 +339,12 @@ mod tests {
             hold_contacts: vec![contact(10, 1), contact(11, 1)],
             ..Default::default()
         };
-        let v = judge(&t, 1, &[10, 11], &ScoreSettings::default());
+        let v = judge(
+            &t,
+            1,
+            GripRule::Fingers(&[10, 11]),
+            &ScoreSettings::default(),
+        );
         assert!(!v.lifted);
         assert_eq!(v.failure, Some(FailureReason::Slipped));
     }
@@ -234,7 +353,7 @@ mod tests {
     fn object_left_on_table_slipped_or_knocked() {
         let t = ExecutionTrace::default();
         assert_eq!(
-            judge(&t, 0, &[1, 2], &ScoreSettings::default()).failure,
+            judge(&t, 0, GripRule::Fingers(&[1, 2]), &ScoreSettings::default()).failure,
             Some(FailureReason::Slipped)
         );
         let t = ExecutionTrace {
@@ -242,7 +361,7 @@ mod tests {
             ..Default::default()
         };
         assert_eq!(
-            judge(&t, 0, &[1, 2], &ScoreSettings::default()).failure,
+            judge(&t, 0, GripRule::Fingers(&[1, 2]), &ScoreSettings::default()).failure,
             Some(FailureReason::Collision)
         );
     }

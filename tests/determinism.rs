@@ -91,3 +91,23 @@ fn a_run_directory_is_never_appended_to() {
     assert!(scenario.run(&episodes, |_| {}).is_err());
     assert_eq!(std::fs::read_to_string(&episodes).unwrap(), "{}\n");
 }
+
+/// The dexterous robot too: the generator's seeded search, the per-finger closing and the hand's
+/// contacts give the same episodes on one and two threads (two grasp attempts: the hammer, the bottle).
+#[test]
+fn ur5e_shadow_episodes_are_identical_across_thread_counts() {
+    let mut scenario = Scenario::load(&common::root().join("scenarios/shadow-quick.toml")).unwrap();
+    scenario
+        .specs
+        .retain(|s| s.object == "hammer" || s.object == "bottle");
+    assert_eq!(scenario.specs.len(), 2);
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let one = run_in_pool(&scenario, 1, a.path());
+    let two = run_in_pool(&scenario, 2, b.path());
+    assert_eq!(one, two);
+    assert!(
+        one.iter()
+            .all(|r| r["robot"] == "ur5e_shadow" && r["cloud_points"].as_u64().unwrap() > 100),
+        "{one:?}"
+    );
+}

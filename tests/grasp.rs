@@ -34,7 +34,7 @@ fn lying_cylinder(radius: f64, length: f64) -> Vec<Point3<f64>> {
 fn generator() -> AntipodalGenerator {
     let rig = common::panda_rig(&common::layout());
     AntipodalGenerator::new(
-        GripperModel::from_robot(&rig.robot),
+        GripperModel::from_robot(&rig.robot).expect("a parallel jaw"),
         AntipodalSettings::default(),
     )
 }
@@ -191,7 +191,7 @@ fn one_sided_pairs_grasp_a_knob_whose_far_side_is_unseen() {
     let rig = common::panda_rig(&common::layout());
     let make = |one_sided| {
         AntipodalGenerator::new(
-            GripperModel::from_robot(&rig.robot),
+            GripperModel::from_robot(&rig.robot).expect("a parallel jaw"),
             AntipodalSettings {
                 one_sided,
                 ..Default::default()

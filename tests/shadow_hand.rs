@@ -143,3 +143,136 @@ fn the_hand_mounts_on_the_ur5e_flange_as_one_tree() {
         .to_string();
     assert!(err.contains("forearm"), "{err}");
 }
+
+fn ur5e_shadow() -> partgrasp::robot::Robot {
+    partgrasp::robot::Robot::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/ur5e_shadow"))
+        .expect("ur5e_shadow loads")
+}
+
+/// The assembled robot: arm, hand and camera in one tree, the hand's fingers and pre-shapes resolved,
+/// the wrist held by arm servos (not a finger DOF), the closed-form IK selected.
+#[test]
+fn the_ur5e_shadow_robot_assembles_arm_hand_and_camera() {
+    let robot = ur5e_shadow();
+    assert_eq!(robot.arm.ndof(), 6);
+    assert_eq!(robot.model.dof_count, 30);
+    let hand = robot.dexterous().expect("a dexterous hand");
+    assert!(robot.gripper().is_none());
+    assert_eq!(hand.fingers.len(), 5);
+    assert_eq!(hand.fingers.iter().filter(|f| f.thumb).count(), 1);
+    let names: Vec<&str> = hand.preshapes.iter().map(|p| p.name.as_str()).collect();
+    assert_eq!(names, ["pinch", "tripod", "wrap", "hook"]);
+    // 22 finger DOFs (24 hand joints less the two wrist joints).
+    assert_eq!(robot.finger_dofs.len(), 22);
+    for w in ["WRJ1", "WRJ2"] {
+        let j = &robot.model.joints[robot.model.joint_index(w).unwrap()];
+        assert!(!robot.is_finger_joint(j), "{w} is held by the arm servos");
+    }
+    // Pre-shape vectors honour the coupling: J1 = J2 in every pre-shape.
+    for p in &hand.preshapes {
+        for f in ["FF", "MF", "RF", "LF"] {
+            let d = |n: &str| {
+                robot.model.joints[robot.model.joint_index(n).unwrap()]
+                    .dof
+                    .unwrap()
+            };
+            let (j1, j2) = (d(&format!("{f}J1")), d(&format!("{f}J2")));
+            assert_eq!(p.closed[j1], p.closed[j2], "{} {f}", p.name);
+            assert_eq!(p.open[j1], p.open[j2], "{} {f}", p.name);
+        }
+    }
+}
+
+/// The camera bracket keeps the hand out of the D415's view at the observation pose: no hand link
+/// origin within the 65° × 40° field of view.
+#[test]
+fn the_wrist_camera_does_not_see_the_hand() {
+    let layout = partgrasp::scene::Layout::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/tabletop.toml"),
+    )
+    .unwrap();
+    let rig = partgrasp::episode::RobotRig::new(ur5e_shadow(), &layout).unwrap();
+    let robot = &rig.robot;
+    let poses = robot.world_link_poses(&rig.observe_q);
+    let camera = poses[robot.camera_link];
+    let hand = robot.dexterous().unwrap();
+    for f in &hand.fingers {
+        for &l in &f.links {
+            let p = camera.inverse() * poses[l].translation.vector;
+            let p = nalgebra::Vector3::new(p.x, p.y, p.z);
+            let in_view = p.z > 0.0
+                && (p.x / p.z).abs() < (32.5f64).to_radians().tan()
+                && (p.y / p.z).abs() < (20.0f64).to_radians().tan();
+            assert!(!in_view, "{} in view at {p:?}", robot.model.links[l].name);
+        }
+    }
+}
+
+/// In physics (rapier), J1 follows J2 and the joint limits hold when the servos push past them.
+#[test]
+fn hand_coupling_and_limits_hold_in_physics() {
+    use partgrasp::physics::{EngineKind, PhysicsSettings};
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let layout = partgrasp::scene::Layout::load(&root.join("scenes/tabletop.toml")).unwrap();
+    let rig = partgrasp::episode::RobotRig::new(ur5e_shadow(), &layout).unwrap();
+    let robot = &rig.robot;
+    let object = partgrasp::scene::ObjectSpec::load(&root.join("scenes/objects/mug.toml")).unwrap();
+    let scene = partgrasp::scene::Scene::place(&layout, &object, 1);
+    let mut engine = EngineKind::Rapier
+        .build(&scene, robot, &rig.observe_q, &PhysicsSettings::default())
+        .unwrap();
+    // Every finger joint commanded 0.5 rad past its upper limit: the servos saturate at their
+    // effort limits against the joint stops.
+    let mut target = rig.observe_q.clone();
+    for j in robot.finger_joints() {
+        target[j.dof.unwrap()] = j.upper + 0.5;
+    }
+    let zero = vec![0.0; target.len()];
+    engine.set_joint_targets(&target, &zero);
+    for _ in 0..500 {
+        engine.step().unwrap();
+    }
+    let q = engine.joint_positions();
+    for j in robot.finger_joints() {
+        let v = q[j.dof.unwrap()];
+        assert!(v <= j.upper + 0.02, "{} at {v} > {}", j.name, j.upper);
+        if let Some(m) = j.mimic {
+            let leader = &robot.model.joints[m.joint];
+            let lv = q[leader.dof.unwrap()];
+            assert!(
+                (v - lv).abs() < 0.02,
+                "{} {v} vs {} {lv}",
+                j.name,
+                leader.name
+            );
+        }
+    }
+    // The fingers did close (not stuck at the open hand).
+    let ffj2 = &robot.model.joints[robot.model.joint_index("FFJ2").unwrap()];
+    assert!(
+        q[ffj2.dof.unwrap()] > 1.4,
+        "FFJ2 at {}",
+        q[ffj2.dof.unwrap()]
+    );
+}
+
+/// A pre-shape joint value outside the URDF's range names the field and the range.
+#[test]
+fn a_preshape_outside_the_joint_range_is_an_error_naming_it() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/ur5e_shadow");
+    let dir = tempfile::tempdir().unwrap();
+    for f in ["ur5e.urdf", "shadow_hand_right.urdf", "d415.urdf"] {
+        std::fs::copy(root.join(f), dir.path().join(f)).unwrap();
+    }
+    let text = std::fs::read_to_string(root.join("robot.toml")).unwrap();
+    let bad = text.replacen("FFJ3 = 1.4", "FFJ3 = 2.4", 1);
+    assert_ne!(bad, text);
+    std::fs::write(dir.path().join("robot.toml"), bad).unwrap();
+    let e = partgrasp::robot::Robot::load(dir.path())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("hand.preshapes[0].closed.FFJ3") && e.contains("limits"),
+        "{e}"
+    );
+}

@@ -350,6 +350,7 @@ impl GraspGenerator for AntipodalGenerator {
                             width,
                             score,
                             contacts: [pa, pb],
+                            hand: None,
                         });
                     }
                 }

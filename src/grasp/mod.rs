@@ -2,12 +2,14 @@
 //! segmenter's mask, the camera position and the calibrated table height — and propose ranked grasps.
 
 mod antipodal;
+mod dexterous;
 mod neighbors;
 
 use nalgebra::{Point3, Vector3};
 use serde::Serialize;
 
 pub use antipodal::{AntipodalGenerator, AntipodalSettings};
+pub use dexterous::{DexterousGenerator, DexterousSettings, HandModel};
 pub use neighbors::{estimate_normals, VoxelGrid};
 
 use crate::math::Iso;
@@ -65,6 +67,23 @@ pub struct GraspCandidate {
     pub score: f64,
     #[serde(skip)]
     pub contacts: [Point3<f64>; 2],
+    /// A dexterous grasp's hand configurations (None for a parallel jaw, whose `width` says it all).
+    #[serde(skip)]
+    pub hand: Option<HandGrasp>,
+}
+
+/// The hand part of a dexterous grasp: full joint vectors (arm entries unused).
+#[derive(Debug, Clone)]
+pub struct HandGrasp {
+    pub preshape: String,
+    /// Before and during the approach.
+    pub open: Vec<f64>,
+    /// The refined finger placement on the part (the generator's contact configuration).
+    pub grasp: Vec<f64>,
+    /// Where closing heads; each finger stops on contact before reaching it.
+    pub closed: Vec<f64>,
+    /// The final approach's direction (world): the hand moves along it from the pregrasp.
+    pub approach: Vector3<f64>,
 }
 
 pub trait GraspGenerator: Send + Sync {
@@ -125,7 +144,9 @@ pub struct GripperModel {
 }
 
 impl GripperModel {
-    pub fn from_robot(robot: &Robot) -> Self {
+    /// The gripper of a robot with a parallel jaw (None for a dexterous hand).
+    pub fn from_robot(robot: &Robot) -> Option<Self> {
+        let gripper = robot.gripper()?;
         let model = &robot.model;
         let mut q = robot.home.clone();
         for &d in &robot.finger_dofs {
@@ -166,15 +187,15 @@ impl GripperModel {
                 let frame = tcp_from_base * poses[j.parent] * j.parent_from_joint;
                 FingerModel {
                     boxes: boxes_of(j.child, None),
-                    pads: boxes_of(j.child, Some(&robot.gripper.pad_collision)),
+                    pads: boxes_of(j.child, Some(&gripper.pad_collision)),
                     opening_direction: frame.rotation * j.axis.into_inner(),
                 }
             })
             .collect();
-        GripperModel {
+        Some(GripperModel {
             palm,
             fingers,
-            max_width: robot.gripper.max_width,
-        }
+            max_width: gripper.max_width,
+        })
     }
 }

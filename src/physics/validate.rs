@@ -280,7 +280,16 @@ impl Bench<'_> {
     /// Under the full grip force, penetration stays under 1 mm and the contact force matches the
     /// commanded force within 10 %.
     pub fn contact_stiffness(&self) -> Result<Vec<Check>> {
-        let force = self.robot.gripper.max_force;
+        let force = self
+            .robot
+            .gripper()
+            .ok_or_else(|| crate::error::Error::Physics {
+                message: format!(
+                    "the contact-stiffness scenes squeeze with a parallel jaw; {} has none",
+                    self.robot.name
+                ),
+            })?
+            .max_force;
         let mut out = Vec::new();
         let radius = 0.014;
         let mut handle = box_object("round handle", Vector3::new(0.01, 0.01, 0.01), 0.3, 0.6);

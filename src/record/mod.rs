@@ -80,10 +80,12 @@ pub struct CaptureTrace {
 }
 
 /// A proposed grasp: TCP pose and opening.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct GraspTrace {
     pub world_from_tcp: Iso,
     pub width: f64,
+    /// A dexterous grasp's contact configuration (full joint vector).
+    pub hand: Option<Vec<f64>>,
 }
 
 /// Everything a recording shows about one episode.
@@ -104,8 +106,8 @@ pub struct EpisodeTrace {
 pub struct RecordingContext<'a> {
     pub scene: &'a Scene,
     pub robot: &'a Robot,
-    /// The gripper the grasps were planned with (drawn at each candidate).
-    pub gripper: &'a crate::grasp::GripperModel,
+    /// The gripper or hand the grasps were planned with (drawn at each candidate).
+    pub hand: &'a crate::episode::HandGeometry,
     pub target_part: Option<usize>,
 }
 

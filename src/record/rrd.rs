@@ -87,6 +87,31 @@ fn mesh_archetype(shapes: &[(Iso, SharedShape)], rgb: [u8; 3]) -> Option<rerun::
     })
 }
 
+/// The end effector as boxes in the TCP frame: a parallel jaw's palm and fingers at the candidate's
+/// width, or the bounding boxes of a hand's shapes at the candidate's contact configuration.
+fn candidate_boxes(
+    hand: &crate::episode::HandGeometry,
+    g: &crate::record::GraspTrace,
+) -> (Vec<[f32; 3]>, Vec<[f32; 3]>) {
+    match (hand, &g.hand) {
+        (crate::episode::HandGeometry::Dexterous(model), Some(q)) => {
+            let (mut centers, mut halves) = (Vec::new(), Vec::new());
+            for s in model.shapes(q) {
+                let aabb = s
+                    .shape
+                    .compute_aabb(&crate::math::to_pose(&s.tcp_from_shape));
+                let c = aabb.center();
+                let h = aabb.half_extents();
+                centers.push([c.x, c.y, c.z]);
+                halves.push([h.x, h.y, h.z]);
+            }
+            (centers, halves)
+        }
+        (crate::episode::HandGeometry::ParallelJaw(gripper), _) => gripper_boxes(gripper, g.width),
+        _ => (Vec::new(), Vec::new()),
+    }
+}
+
 /// Gripper boxes (palm and fingers at `width`) in the TCP frame.
 fn gripper_boxes(g: &crate::grasp::GripperModel, width: f64) -> (Vec<[f32; 3]>, Vec<[f32; 3]>) {
     let mut centers = Vec::new();
@@ -233,7 +258,7 @@ pub fn write(
         rec.set_duration_secs(TIMELINE, trace.candidates_time);
         for (rank, g) in trace.candidates.iter().enumerate() {
             let chosen = trace.chosen == Some(rank);
-            let (centers, halves) = gripper_boxes(context.gripper, g.width);
+            let (centers, halves) = candidate_boxes(context.hand, g);
             let entity = if chosen {
                 "world/grasp/chosen".to_string()
             } else {

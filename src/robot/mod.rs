@@ -402,18 +402,57 @@ impl SerialChain {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RobotFile {
+    /// Read by the scenario loader (`available`, `experimental`, `planned`); see `scenario.rs`.
+    #[allow(dead_code)]
+    status: Option<String>,
+    #[allow(dead_code)]
+    reason: Option<String>,
     name: String,
     urdf: PathBuf,
     /// The base link's pose relative to the scene's robot mount (a pedestal or adapter plate).
     #[serde(default)]
     base: PoseSpec,
+    /// Tools mounted on the arm in order (a hand on the flange, a camera on the hand): each is its
+    /// own URDF, joined to a link of what is already mounted through a fixed adapter transform.
+    #[serde(default)]
+    attach: Vec<AttachSpec>,
+    /// Which inverse-kinematics solver drives the arm.
+    #[serde(default)]
+    ik: IkKind,
     arm_joints: Vec<String>,
     tcp: FrameSpec,
     camera: crate::sensor::CameraSpec,
     home: Vec<f64>,
-    gripper: GripperSpec,
+    /// A parallel-jaw gripper (the Franka Hand) …
+    gripper: Option<GripperSpec>,
+    /// … or a dexterous hand (the Shadow Hand): exactly one of the two.
+    hand: Option<DexterousSpec>,
     control: ControlSpec,
     observe: ObserveSpec,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct AttachSpec {
+    urdf: PathBuf,
+    /// The link (of the arm or of an earlier tool) the tool's root link is bolted to.
+    parent: String,
+    /// Name of the fixed joint created for the adapter.
+    joint: String,
+    /// parent_from_tool_root: the adapter plate.
+    #[serde(flatten)]
+    pose: PoseSpec,
+}
+
+/// The arm's inverse-kinematics solver.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum IkKind {
+    /// Damped least squares with seeded restarts ([`DlsIk`]); any chain.
+    #[default]
+    Numeric,
+    /// The closed form of UR-type arms ([`UrAnalyticIk`]), with the numeric solver as fallback.
+    UrAnalytic,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -434,6 +473,49 @@ pub struct GripperSpec {
     pub max_force: f64,
     /// Collision shapes (by URDF `<collision name>`) that are the finger pads.
     pub pad_collision: String,
+}
+
+/// A dexterous hand: its fingers (each a list of joints from knuckle to tip, the thumb among them),
+/// the joints held still (a wrist), and named pre-shapes. Every movable joint of the hand is servoed
+/// with the finger gains; the URDF's mimic joints (J1 following J2) are coupled in physics.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DexterousSpec {
+    /// Link whose frame is the palm (pre-shapes and grasps are expressed in it).
+    pub palm: String,
+    pub fingers: Vec<FingerSpec>,
+    /// Joints kept at zero throughout (the wrist: the arm orients the hand).
+    #[serde(default)]
+    pub fixed_joints: Vec<String>,
+    /// Closing stops a finger once its servo pushes with this fraction of its effort limit.
+    pub stop_effort_fraction: f64,
+    pub preshapes: Vec<PreshapeSpec>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FingerSpec {
+    pub name: String,
+    /// Joints from the knuckle to the tip (mimic followers included).
+    pub joints: Vec<String>,
+    /// Whether this finger is the thumb (the opposing side of a grasp).
+    #[serde(default)]
+    pub thumb: bool,
+}
+
+/// A grasp pre-shape: joint values when open (before the approach) and fully closed (where the
+/// closing motion heads, stopping each finger on contact). Joints not named are 0; mimic followers
+/// take their leader's value.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PreshapeSpec {
+    pub name: String,
+    /// Fingers that close; the others stay at `open`.
+    pub fingers: Vec<String>,
+    /// The direction the hand moves in along its final approach, in the palm frame.
+    pub approach: [f64; 3],
+    pub open: std::collections::BTreeMap<String, f64>,
+    pub closed: std::collections::BTreeMap<String, f64>,
 }
 
 /// Joint-space controller gains. The same gains drive every arm joint; each joint's effort limit
@@ -464,6 +546,59 @@ pub struct ObserveSpec {
     pub tilt: f64,
 }
 
+/// What the arm carries.
+#[derive(Debug, Clone)]
+pub enum EndEffector {
+    ParallelJaw(GripperSpec),
+    Dexterous(DexterousHand),
+}
+
+/// A dexterous hand resolved against the robot's model.
+#[derive(Debug, Clone)]
+pub struct DexterousHand {
+    pub palm_link: usize,
+    pub fingers: Vec<Finger>,
+    /// DOFs held at zero (the wrist).
+    pub fixed_dofs: Vec<usize>,
+    pub stop_effort_fraction: f64,
+    pub preshapes: Vec<Preshape>,
+}
+
+#[derive(Debug, Clone)]
+pub struct Finger {
+    pub name: String,
+    pub thumb: bool,
+    /// Joint indices, knuckle to tip.
+    pub joints: Vec<usize>,
+    /// Their DOFs (same order).
+    pub dofs: Vec<usize>,
+    /// The links these joints move (each joint's child).
+    pub links: Vec<usize>,
+}
+
+#[derive(Debug, Clone)]
+pub struct Preshape {
+    pub name: String,
+    /// Indices into [`DexterousHand::fingers`] of the fingers that close.
+    pub fingers: Vec<usize>,
+    /// Approach direction in the palm frame (unit).
+    pub approach: Vector3<f64>,
+    /// Full joint vectors (arm entries 0): open, and fully closed.
+    pub open: Vec<f64>,
+    pub closed: Vec<f64>,
+}
+
+impl DexterousHand {
+    pub fn preshape(&self, name: &str) -> Option<&Preshape> {
+        self.preshapes.iter().find(|p| p.name == name)
+    }
+
+    /// Every link of the hand that belongs to a finger, with the finger's index.
+    pub fn finger_of_link(&self, link: usize) -> Option<usize> {
+        self.fingers.iter().position(|f| f.links.contains(&link))
+    }
+}
+
 /// A robot ready to simulate: model, the arm chain to the TCP, camera mount and controller settings.
 #[derive(Debug, Clone)]
 pub struct Robot {
@@ -471,6 +606,7 @@ pub struct Robot {
     pub dir: PathBuf,
     pub model: RobotModel,
     pub arm: SerialChain,
+    pub ik_kind: IkKind,
     /// Full joint vector at the start of an episode.
     pub home: Vec<f64>,
     pub camera_link: usize,
@@ -478,7 +614,8 @@ pub struct Robot {
     pub camera: crate::sensor::CameraSpec,
     pub tcp_link: usize,
     pub tip_from_tcp: Iso,
-    pub gripper: GripperSpec,
+    pub end_effector: EndEffector,
+    /// The DOFs of the gripper or hand (servoed with the finger gains).
     pub finger_dofs: Vec<usize>,
     pub control: ControlSpec,
     pub observe: ObserveSpec,
@@ -489,11 +626,24 @@ pub struct Robot {
 }
 
 impl Robot {
-    /// Loads `<dir>/robot.toml` and the URDF it names.
+    /// Loads `<dir>/robot.toml` and the URDFs it names.
     pub fn load(dir: &Path) -> Result<Self> {
         let path = dir.join("robot.toml");
         let file: RobotFile = crate::error::read_toml(&path)?;
-        let model = RobotModel::from_urdf(&dir.join(&file.urdf))?;
+        let mut model = RobotModel::from_urdf(&dir.join(&file.urdf))?;
+        for (i, a) in file.attach.iter().enumerate() {
+            let tool = RobotModel::from_urdf(&dir.join(&a.urdf))?;
+            let parent = model.link_index(&a.parent).ok_or_else(|| {
+                Error::invalid(
+                    &path,
+                    format!("attach[{i}].parent"),
+                    format!("a link of the robot so far, not `{}`", a.parent),
+                )
+            })?;
+            model
+                .attach(&tool, parent, &a.joint, a.pose.to_iso())
+                .map_err(|e| Error::invalid(&path, format!("attach[{i}]"), e.to_string()))?;
+        }
         let link = |field: &str, name: &str| {
             model.link_index(name).ok_or_else(|| {
                 Error::invalid(&path, field, format!("a link of the URDF, not `{name}`"))
@@ -533,28 +683,6 @@ impl Robot {
                 format!("{} arm joint positions", arm.ndof()),
             ));
         }
-        let mut finger_dofs = Vec::new();
-        for name in &file.gripper.joints {
-            let j = model
-                .joint_index(name)
-                .map(|k| &model.joints[k])
-                .filter(|j| j.kind == JointKind::Prismatic)
-                .ok_or_else(|| {
-                    Error::invalid(
-                        &path,
-                        "gripper.joints",
-                        format!("prismatic joints of the URDF, not `{name}`"),
-                    )
-                })?;
-            finger_dofs.push(j.dof.expect("prismatic joints are movable"));
-        }
-        if !(file.gripper.max_width > 0.0 && file.gripper.max_force > 0.0) {
-            return Err(Error::invalid(
-                &path,
-                "gripper",
-                "positive max_width and max_force",
-            ));
-        }
         let mut home = vec![0.0; model.dof_count];
         for (i, &d) in arm.dofs.iter().enumerate() {
             let (lo, hi) = (arm.lower[i], arm.upper[i]);
@@ -567,25 +695,125 @@ impl Robot {
             }
             home[d] = file.home[i];
         }
-        for &d in &finger_dofs {
-            home[d] = file.gripper.max_width / 2.0;
-        }
+        let (end_effector, finger_dofs) = match (file.gripper, file.hand) {
+            (Some(gripper), None) => {
+                let mut finger_dofs = Vec::new();
+                for name in &gripper.joints {
+                    let j = model
+                        .joint_index(name)
+                        .map(|k| &model.joints[k])
+                        .filter(|j| j.kind == JointKind::Prismatic)
+                        .ok_or_else(|| {
+                            Error::invalid(
+                                &path,
+                                "gripper.joints",
+                                format!("prismatic joints of the URDF, not `{name}`"),
+                            )
+                        })?;
+                    finger_dofs.push(j.dof.expect("prismatic joints are movable"));
+                }
+                if !(gripper.max_width > 0.0 && gripper.max_force > 0.0) {
+                    return Err(Error::invalid(
+                        &path,
+                        "gripper",
+                        "positive max_width and max_force",
+                    ));
+                }
+                for &d in &finger_dofs {
+                    home[d] = gripper.max_width / 2.0;
+                }
+                (EndEffector::ParallelJaw(gripper), finger_dofs)
+            }
+            (None, Some(hand)) => {
+                let hand = resolve_hand(&model, &hand, &path)?;
+                // The held joints (a wrist) are not finger DOFs: they get the arm's stiff servos.
+                let mut dofs: Vec<usize> = hand
+                    .fingers
+                    .iter()
+                    .flat_map(|f| f.dofs.iter().copied())
+                    .collect();
+                dofs.sort_unstable();
+                (EndEffector::Dexterous(hand), dofs)
+            }
+            _ => {
+                return Err(Error::invalid(
+                    &path,
+                    "gripper / hand",
+                    "exactly one of a [gripper] (parallel jaw) or a [hand] (dexterous) section",
+                ))
+            }
+        };
         Ok(Robot {
             name: file.name,
             dir: dir.to_path_buf(),
             arm,
+            ik_kind: file.ik,
             home,
             camera_link,
             camera: file.camera.clone(),
             tcp_link,
             tip_from_tcp: file.tcp.pose.to_iso(),
-            gripper: file.gripper,
+            end_effector,
             finger_dofs,
             control: file.control,
             observe: file.observe,
             model,
             mount_from_base: file.base.to_iso(),
             world_from_base: file.base.to_iso(),
+        })
+    }
+
+    /// The parallel-jaw gripper, if that is what the arm carries.
+    pub fn gripper(&self) -> Option<&GripperSpec> {
+        match &self.end_effector {
+            EndEffector::ParallelJaw(g) => Some(g),
+            EndEffector::Dexterous(_) => None,
+        }
+    }
+
+    /// The dexterous hand, if that is what the arm carries.
+    pub fn dexterous(&self) -> Option<&DexterousHand> {
+        match &self.end_effector {
+            EndEffector::Dexterous(h) => Some(h),
+            EndEffector::ParallelJaw(_) => None,
+        }
+    }
+
+    /// The hand part of a full joint vector for a parallel-jaw opening `width` (0 for a dexterous
+    /// hand, which has no width: its configurations come from pre-shapes).
+    pub fn hand_for_width(&self, width: f64) -> Vec<f64> {
+        let mut q = vec![0.0; self.model.dof_count];
+        if self.gripper().is_some() {
+            for &d in &self.finger_dofs {
+                q[d] = width / 2.0;
+            }
+        }
+        q
+    }
+
+    /// The hand as it starts an episode (open gripper, flat hand), as a full vector with arm entries 0.
+    pub fn open_hand(&self) -> Vec<f64> {
+        let mut q = vec![0.0; self.model.dof_count];
+        for &d in &self.finger_dofs {
+            q[d] = self.home[d];
+        }
+        q
+    }
+
+    /// A full joint vector: the arm at `arm_q`, every other DOF from `hand` (a full vector).
+    pub fn with_hand(&self, arm_q: &[f64], hand: &[f64]) -> Vec<f64> {
+        let mut q = hand.to_vec();
+        for (i, &d) in self.arm.dofs.iter().enumerate() {
+            q[d] = arm_q[i];
+        }
+        q
+    }
+
+    /// The arm's inverse-kinematics solver.
+    pub fn ik(&self) -> Result<Box<dyn InverseKinematics + Send + Sync>> {
+        Ok(match self.ik_kind {
+            IkKind::Numeric => Box::new(DlsIk::default()),
+            IkKind::UrAnalytic => Box::new(UrAnalyticIk::new(&self.model, &self.arm)?),
         })
     }
 
@@ -604,16 +832,9 @@ impl Robot {
         self.arm.dofs.iter().map(|&d| q[d]).collect()
     }
 
-    /// A full joint vector with the arm set to `arm_q` and fingers at `width`.
+    /// A full joint vector with the arm set to `arm_q` and a parallel gripper at `width`.
     pub fn full_q(&self, arm_q: &[f64], width: f64) -> Vec<f64> {
-        let mut q = vec![0.0; self.model.dof_count];
-        for (i, &d) in self.arm.dofs.iter().enumerate() {
-            q[d] = arm_q[i];
-        }
-        for &d in &self.finger_dofs {
-            q[d] = width / 2.0;
-        }
-        q
+        self.with_hand(arm_q, &self.hand_for_width(width))
     }
 
     /// world_from_tcp for arm joint values.
@@ -635,5 +856,142 @@ impl Robot {
         let poses = self.model.link_poses(&self.home);
         let base_from_tcp = poses[self.tcp_link] * self.tip_from_tcp;
         base_from_tcp.inverse() * poses[self.camera_link]
+    }
+}
+
+/// Resolves a `[hand]` section against the model: finger joints, their links, pre-shape vectors.
+fn resolve_hand(model: &RobotModel, spec: &DexterousSpec, path: &Path) -> Result<DexterousHand> {
+    let joint = |field: String, name: &str| -> Result<usize> {
+        model
+            .joint_index(name)
+            .filter(|&k| model.joints[k].dof.is_some())
+            .ok_or_else(|| {
+                Error::invalid(
+                    path,
+                    field,
+                    format!("a movable joint of the URDF, not `{name}`"),
+                )
+            })
+    };
+    let palm_link = model.link_index(&spec.palm).ok_or_else(|| {
+        Error::invalid(
+            path,
+            "hand.palm",
+            format!("a link of the URDF, not `{}`", spec.palm),
+        )
+    })?;
+    let mut fingers = Vec::new();
+    for (i, f) in spec.fingers.iter().enumerate() {
+        let joints = f
+            .joints
+            .iter()
+            .map(|n| joint(format!("hand.fingers[{i}].joints"), n))
+            .collect::<Result<Vec<_>>>()?;
+        fingers.push(Finger {
+            name: f.name.clone(),
+            thumb: f.thumb,
+            dofs: joints.iter().filter_map(|&k| model.joints[k].dof).collect(),
+            links: joints.iter().map(|&k| model.joints[k].child).collect(),
+            joints,
+        });
+    }
+    if !fingers.iter().any(|f| f.thumb) || fingers.iter().all(|f| f.thumb) {
+        return Err(Error::invalid(
+            path,
+            "hand.fingers",
+            "one or more thumbs (thumb = true) and one or more fingers",
+        ));
+    }
+    let fixed_dofs = spec
+        .fixed_joints
+        .iter()
+        .map(|n| joint("hand.fixed_joints".into(), n).map(|k| model.joints[k].dof.unwrap_or(0)))
+        .collect::<Result<Vec<_>>>()?;
+    if !(spec.stop_effort_fraction > 0.0 && spec.stop_effort_fraction <= 1.0) {
+        return Err(Error::invalid(
+            path,
+            "hand.stop_effort_fraction",
+            "a fraction in (0, 1]",
+        ));
+    }
+    let mut preshapes = Vec::new();
+    for (i, p) in spec.preshapes.iter().enumerate() {
+        let vector = |which: &str, values: &std::collections::BTreeMap<String, f64>| {
+            let mut q = vec![0.0; model.dof_count];
+            for (name, &v) in values {
+                let field = format!("hand.preshapes[{i}].{which}.{name}");
+                let k = joint(field.clone(), name)?;
+                let j = &model.joints[k];
+                if j.mimic.is_some() {
+                    return Err(Error::invalid(
+                        path,
+                        field,
+                        "a driven joint (mimic joints follow their leader)",
+                    ));
+                }
+                if !(j.lower - 1e-9..=j.upper + 1e-9).contains(&v) {
+                    return Err(Error::invalid(
+                        path,
+                        field,
+                        format!("within the joint limits [{}, {}]", j.lower, j.upper),
+                    ));
+                }
+                q[j.dof.unwrap_or(0)] = v;
+            }
+            fill_mimics(model, &mut q);
+            Ok(q)
+        };
+        let closing = p
+            .fingers
+            .iter()
+            .map(|n| {
+                fingers.iter().position(|f| &f.name == n).ok_or_else(|| {
+                    Error::invalid(
+                        path,
+                        format!("hand.preshapes[{i}].fingers"),
+                        format!("names of hand.fingers, not `{n}`"),
+                    )
+                })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let approach = Vector3::from(p.approach);
+        if !(approach.norm() > 0.5) {
+            return Err(Error::invalid(
+                path,
+                format!("hand.preshapes[{i}].approach"),
+                "a unit vector in the palm frame",
+            ));
+        }
+        preshapes.push(Preshape {
+            name: p.name.clone(),
+            fingers: closing,
+            approach: approach.normalize(),
+            open: vector("open", &p.open)?,
+            closed: vector("closed", &p.closed)?,
+        });
+    }
+    if preshapes.is_empty() {
+        return Err(Error::invalid(
+            path,
+            "hand.preshapes",
+            "at least one pre-shape",
+        ));
+    }
+    Ok(DexterousHand {
+        palm_link,
+        fingers,
+        fixed_dofs,
+        stop_effort_fraction: spec.stop_effort_fraction,
+        preshapes,
+    })
+}
+
+/// Sets every mimic joint's DOF to `multiplier · leader + offset` (the controller coupling that
+/// matches the physics coupling).
+pub fn fill_mimics(model: &RobotModel, q: &mut [f64]) {
+    for j in &model.joints {
+        if let (Some(_), Some(d)) = (j.mimic, j.dof) {
+            q[d] = model.joint_value(j, q);
+        }
     }
 }

@@ -1,0 +1,615 @@
+//! Dexterous grasps for a multi-fingered hand, from the point cloud and the part mask only — the role
+//! DexGraspNet 2.0 plays in the paper.
+//!
+//! 1. **Palm poses** are sampled around the masked part: a seeded set of part points, each with its
+//!    estimated surface normal and the part's principal axis (PCA of the masked points). Per pre-shape,
+//!    the grasp frame's approach runs against the surface normal or straight down, and its opposition
+//!    axis (thumb → fingers) across the part's principal axis for elongated parts, so the fingers wrap
+//!    across a handle rather than along it.
+//! 2. **The pre-shape** comes from the part's size and shape: `pinch` (thumb against index and middle
+//!    fingertips) for small or thin parts, `tripod` for compact round ones (a cap, a knob), `wrap`
+//!    (all fingers and the thumb around it) for bars within the hand's span, `hook` for a bar reached
+//!    from above with room under it (a bail).
+//! 3. **Refinement** minimizes an energy over the part points in the spirit of DexGraspNet (Wang et
+//!    al., ICRA 2023): contact distance of each closing finger's pad to the part's surface, a
+//!    force-closure term (the contact normals should cancel), hand–cloud penetration (all observed
+//!    points, not only the part's), table penetration and a joint-range penalty. The variables are
+//!    each closing finger's closure along its pre-shape and a small palm offset and twist; a seeded
+//!    random-restart coordinate search minimizes it (no gradients: the hand model is parry shapes).
+//! 4. Candidates whose hand penetrates the observed cloud or the table, or whose pads stay far from
+//!    the part, are rejected; the rest are ranked by energy and returned with the wrist (TCP) pose, the
+//!    open (pregrasp) configuration, the refined contact configuration and the closing target.
+//!
+//! Our own code: no crate generates dexterous grasps (DexGraspNet is Python and learned).
+
+use nalgebra::{Matrix3, Point3, SymmetricEigen, UnitQuaternion, Vector3};
+use parry3d::shape::SharedShape;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use super::{estimate_normals, GraspCandidate, GraspGenerator, GraspRequest, HandGrasp, VoxelGrid};
+use crate::error::{Error, Result};
+use crate::math::{rotation_from_zy, to_pose, Iso};
+use crate::robot::{DexterousHand, JointKind, Preshape, Robot, RobotModel};
+
+/// Settings of the dexterous generator (`[settings.dexterous]`).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct DexterousSettings {
+    /// Part points sampled as grasp centres.
+    pub centers: usize,
+    /// Approach directions tried per centre and pre-shape.
+    pub approaches: usize,
+    /// Coordinate-search iterations of the refinement per candidate.
+    pub iterations: usize,
+    /// Normal-estimation radius (m).
+    pub normal_radius: f64,
+    /// A pad counts as on the part within this distance of a part point (m).
+    pub contact_tolerance: f64,
+    /// Largest tolerated hand–cloud penetration after refinement (m): depth-camera noise puts a few
+    /// points a millimetre or two inside any surface that touches the part.
+    pub max_penetration: f64,
+    /// Clearance kept above the table by every hand shape (m).
+    pub table_clearance: f64,
+    /// Energy weights.
+    pub w_distance: f64,
+    pub w_force_closure: f64,
+    pub w_penetration: f64,
+    pub w_joint_limits: f64,
+    /// Candidates returned at most.
+    pub max_candidates: usize,
+    /// Pre-shapes tried per grasp centre, in the order the part's shape ranks them.
+    pub preshapes: usize,
+}
+
+impl Default for DexterousSettings {
+    fn default() -> Self {
+        DexterousSettings {
+            centers: 6,
+            approaches: 2,
+            iterations: 24,
+            normal_radius: 0.012,
+            contact_tolerance: 0.012,
+            max_penetration: 0.004,
+            table_clearance: 0.004,
+            w_distance: 1.0 / (0.005 * 0.005),
+            w_force_closure: 10.0,
+            w_penetration: 1.0 / (0.002 * 0.002),
+            w_joint_limits: 100.0,
+            max_candidates: 16,
+            preshapes: 2,
+        }
+    }
+}
+
+/// The hand as parry shapes in the TCP (palm) frame, posed by forward kinematics of the hand's
+/// joints. Built from the robot's URDF collision shapes, so there is no second copy of the geometry.
+#[derive(Debug, Clone)]
+pub struct HandModel {
+    model: RobotModel,
+    pub hand: DexterousHand,
+    /// Full joint vector with the arm at home; hand entries are overwritten per query.
+    reference_q: Vec<f64>,
+    arm_dofs: Vec<usize>,
+    tcp_link: usize,
+    tip_from_tcp: Iso,
+    /// Links that move with the TCP: the last arm link, the hand, the camera.
+    links: Vec<usize>,
+}
+
+/// One posed collision shape of the hand.
+#[derive(Clone)]
+pub struct HandShape {
+    pub link: usize,
+    pub shape: SharedShape,
+    pub tcp_from_shape: Iso,
+}
+
+impl HandModel {
+    pub fn from_robot(robot: &Robot) -> Result<Self> {
+        let hand = robot
+            .dexterous()
+            .cloned()
+            .ok_or_else(|| Error::Kinematics {
+                message: format!("{} carries no dexterous hand", robot.name),
+            })?;
+        let model = robot.model.clone();
+        let last_arm_joint = robot
+            .arm
+            .path
+            .iter()
+            .rev()
+            .find(|&&k| model.joints[k].kind != JointKind::Fixed)
+            .copied()
+            .ok_or_else(|| Error::Kinematics {
+                message: format!("{} has no movable arm joint", robot.name),
+            })?;
+        let links = (0..model.links.len())
+            .filter(|&l| model.path_to(l).contains(&last_arm_joint))
+            .collect();
+        Ok(HandModel {
+            reference_q: robot.home.clone(),
+            arm_dofs: robot.arm.dofs.clone(),
+            tcp_link: robot.tcp_link,
+            tip_from_tcp: robot.tip_from_tcp,
+            links,
+            hand,
+            model,
+        })
+    }
+
+    /// tcp_from_link for every link of the model at hand configuration `hand` (a full vector; only
+    /// the links in [`Self::links`] are meaningful).
+    pub fn tcp_from_links(&self, hand: &[f64]) -> Vec<Iso> {
+        let mut q = hand.to_vec();
+        for &d in &self.arm_dofs {
+            q[d] = self.reference_q[d];
+        }
+        let poses = self.model.link_poses(&q);
+        let tcp_from_base = (poses[self.tcp_link] * self.tip_from_tcp).inverse();
+        poses.into_iter().map(|p| tcp_from_base * p).collect()
+    }
+
+    /// The hand's collision shapes in the TCP frame.
+    pub fn shapes(&self, hand: &[f64]) -> Vec<HandShape> {
+        let poses = self.tcp_from_links(hand);
+        self.links
+            .iter()
+            .flat_map(|&l| self.model.links[l].collisions.iter().map(move |c| (l, c)))
+            .map(|(l, c)| {
+                let (shape, tcp_from_shape) = c.posed(&poses[l]);
+                HandShape {
+                    link: l,
+                    shape,
+                    tcp_from_shape,
+                }
+            })
+            .collect()
+    }
+
+    /// A finger's pad: the point on its last link's capsule surface, 60 % of the way to the tip, on the
+    /// side its last joint flexes towards, and the pad's outward normal (TCP frame).
+    pub fn pad(&self, finger: usize, poses: &[Iso]) -> (Point3<f64>, Vector3<f64>) {
+        let f = &self.hand.fingers[finger];
+        let last = *f.joints.last().expect("a finger has joints");
+        let j = &self.model.joints[last];
+        let link = j.child;
+        let pose = poses[link];
+        let (radius, center_z, half) = self.model.links[link]
+            .collisions
+            .first()
+            .map(|c| {
+                let h = c.half_extents();
+                (h.x, c.link_from_shape.translation.z, h.z)
+            })
+            .unwrap_or((0.0, 0.0, 0.0));
+        // The joint's axis in the child frame (the joint frame is the child frame at zero); the pad faces
+        // where the tip moves when the joint flexes: axis × z.
+        let flex = j.axis.into_inner().cross(&Vector3::z()).normalize();
+        let local = Point3::new(0.0, 0.0, center_z + 0.2 * half) + flex * radius;
+        (pose * local, pose.rotation * flex)
+    }
+
+    pub fn dof_count(&self) -> usize {
+        self.model.dof_count
+    }
+}
+
+/// A hand configuration along a pre-shape: each closing finger at its own closure in [0, 1].
+fn configure(p: &Preshape, hand: &DexterousHand, closure: &[f64]) -> Vec<f64> {
+    let mut q = p.open.clone();
+    for (i, &f) in p.fingers.iter().enumerate() {
+        for &d in &hand.fingers[f].dofs {
+            q[d] = p.open[d] + (p.closed[d] - p.open[d]) * closure[i].clamp(0.0, 1.0);
+        }
+    }
+    q
+}
+
+pub struct DexterousGenerator {
+    pub hand: HandModel,
+    pub settings: DexterousSettings,
+}
+
+impl DexterousGenerator {
+    pub fn new(hand: HandModel, settings: DexterousSettings) -> Self {
+        DexterousGenerator { hand, settings }
+    }
+}
+
+/// What the generator knows about the part, from the masked points only.
+struct PartGeometry {
+    /// Principal axes, longest first (unit), and the part's extent along each (m).
+    axes: [Vector3<f64>; 3],
+    extents: [f64; 3],
+}
+
+fn part_geometry(points: &[Point3<f64>]) -> PartGeometry {
+    let n = points.len().max(1) as f64;
+    let mean = points.iter().map(|p| p.coords).sum::<Vector3<f64>>() / n;
+    let mut cov = Matrix3::zeros();
+    for p in points {
+        let d = p.coords - mean;
+        cov += d * d.transpose();
+    }
+    let eig = SymmetricEigen::new(cov / n);
+    let mut order = [0usize, 1, 2];
+    order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
+    let axes = order.map(|k| eig.eigenvectors.column(k).into_owned().normalize());
+    let extents = axes.map(|a| {
+        let (lo, hi) = points
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+                let t = p.coords.dot(&a);
+                (lo.min(t), hi.max(t))
+            });
+        (hi - lo).max(0.0)
+    });
+    PartGeometry { axes, extents }
+}
+
+/// The scene as the generator sees it.
+struct Observed<'a> {
+    cloud: &'a [Point3<f64>],
+    cloud_grid: VoxelGrid,
+    part: Vec<Point3<f64>>,
+    part_grid: VoxelGrid,
+    table_height: f64,
+}
+
+/// The energy terms of one hand placement.
+#[derive(Debug, Clone, Copy, Default)]
+struct Energy {
+    total: f64,
+    /// Deepest observed point inside the hand (m).
+    penetration: f64,
+    /// Lowest hand point below the table plus clearance (m; > 0 is a violation).
+    table: f64,
+    /// Closing fingers whose pad is within the contact tolerance of the part, thumbs counted apart.
+    thumbs_on_part: usize,
+    fingers_on_part: usize,
+}
+
+/// The refinement's variables: closure per closing finger, then palm offset (m) and twist (rad) in
+/// the grasp frame.
+#[derive(Debug, Clone)]
+struct Placement {
+    closure: Vec<f64>,
+    offset: Vector3<f64>,
+    twist: f64,
+}
+
+/// One point per occupied voxel of side `cell` (the first in cloud order, so the result is
+/// deterministic).
+fn thin(points: &[Point3<f64>], cell: f64) -> Vec<Point3<f64>> {
+    let mut seen = std::collections::HashSet::new();
+    points
+        .iter()
+        .filter(|p| {
+            let key = (p.coords / cell).map(|v| v.floor() as i64);
+            seen.insert((key.x, key.y, key.z))
+        })
+        .copied()
+        .collect()
+}
+
+impl DexterousGenerator {
+    /// The pre-shape's grasp frame in the TCP frame at closure `s` (all closing fingers alike): origin
+    /// midway between the thumb's pad and the mean of the other closing pads, y from the thumb
+    /// towards the fingers, z the pre-shape's approach.
+    fn tcp_from_grasp(&self, p: &Preshape, s: f64) -> Iso {
+        let hand = &self.hand.hand;
+        let q = configure(p, hand, &vec![s; p.fingers.len()]);
+        let poses = self.hand.tcp_from_links(&q);
+        let (mut thumb, mut others) = (Vector3::zeros(), Vector3::zeros());
+        let (mut nt, mut no) = (0.0f64, 0.0f64);
+        for &f in &p.fingers {
+            let (pad, _) = self.hand.pad(f, &poses);
+            if hand.fingers[f].thumb {
+                thumb += pad.coords;
+                nt += 1.0;
+            } else {
+                others += pad.coords;
+                no += 1.0;
+            }
+        }
+        let (thumb, others) = (thumb / nt.max(1.0), others / no.max(1.0));
+        let origin = (thumb + others) / 2.0;
+        let rot = rotation_from_zy(&p.approach, &(others - thumb));
+        Iso::from_parts(origin.into(), rot)
+    }
+
+    /// Pre-shapes worth trying for this part, by its size and shape.
+    fn preshapes_for(&self, g: &PartGeometry) -> Vec<usize> {
+        let hand = &self.hand.hand;
+        let elongated = g.extents[0] > 2.5 * g.extents[1];
+        let cross = g.extents[1];
+        let mut names = Vec::new();
+        // Two fingers against the thumb resist the part turning about the grip axis better than one,
+        // so the tripod comes first for every part; a bar within the hand's span is also wrapped, a
+        // level bar hooked, and a thin or small part pinched.
+        names.push("tripod");
+        if elongated && (0.012..=0.045).contains(&cross) {
+            names.push("wrap");
+            if g.axes[0].z.abs() < 0.5 {
+                names.push("hook");
+            }
+        }
+        if cross < 0.03 || g.extents[0] < 0.04 {
+            names.push("pinch");
+        }
+        names
+            .into_iter()
+            .filter_map(|n| hand.preshapes.iter().position(|p| p.name == n))
+            .collect()
+    }
+
+    fn energy(
+        &self,
+        p: &Preshape,
+        world_from_tcp: &Iso,
+        q: &[f64],
+        seen: &Observed,
+        with_contacts: bool,
+    ) -> Energy {
+        let s = &self.settings;
+        let hand = &self.hand.hand;
+        let mut e = Energy {
+            table: f64::NEG_INFINITY,
+            ..Energy::default()
+        };
+        let mut pen_sum = 0.0;
+        for shape in self.hand.shapes(q) {
+            let world_from_shape = world_from_tcp * shape.tcp_from_shape;
+            let pose = to_pose(&world_from_shape);
+            let aabb = shape.shape.compute_aabb(&pose);
+            e.table = e
+                .table
+                .max(seen.table_height + s.table_clearance - aabb.mins.z as f64);
+            let c = aabb.center();
+            let center = Point3::new(c.x as f64, c.y as f64, c.z as f64);
+            let radius = aabb.half_extents().length() as f64;
+            seen.cloud_grid
+                .for_each_within(seen.cloud, &center, radius, |i| {
+                    let pt = seen.cloud[i];
+                    let ppt = parry3d::math::Vector::new(pt.x as f32, pt.y as f32, pt.z as f32);
+                    let proj = shape.shape.project_point(&pose, ppt, false);
+                    if proj.is_inside {
+                        let depth = (proj.point - ppt).length() as f64;
+                        pen_sum += depth * depth;
+                        e.penetration = e.penetration.max(depth);
+                    }
+                });
+        }
+        let mut distance = 0.0;
+        let mut normals = Vector3::zeros();
+        if with_contacts {
+            let poses = self.hand.tcp_from_links(q);
+            for &f in &p.fingers {
+                let (pad, n) = self.hand.pad(f, &poses);
+                let pad = world_from_tcp * pad;
+                let mut nearest = 0.03f64;
+                seen.part_grid.for_each_within(&seen.part, &pad, 0.03, |i| {
+                    nearest = nearest.min((seen.part[i] - pad).norm());
+                });
+                distance += nearest * nearest;
+                normals += world_from_tcp.rotation * n;
+                if nearest <= s.contact_tolerance {
+                    if hand.fingers[f].thumb {
+                        e.thumbs_on_part += 1;
+                    } else {
+                        e.fingers_on_part += 1;
+                    }
+                }
+            }
+        }
+        e.total = s.w_distance * distance
+            + s.w_force_closure * normals.norm_squared() / p.fingers.len().max(1) as f64
+            + s.w_penetration * pen_sum
+            + s.w_penetration * e.table.max(0.0).powi(2) * 10.0;
+        e
+    }
+
+    fn evaluate(
+        &self,
+        p: &Preshape,
+        world_from_grasp: &Iso,
+        grasp_from_tcp: &Iso,
+        x: &Placement,
+        seen: &Observed,
+    ) -> (Energy, Iso, Vec<f64>) {
+        let world_from_tcp = world_from_grasp
+            * Iso::from_parts(
+                x.offset.into(),
+                UnitQuaternion::from_euler_angles(0.0, 0.0, x.twist),
+            )
+            * grasp_from_tcp;
+        let q = configure(p, &self.hand.hand, &x.closure);
+        let mut e = self.energy(p, &world_from_tcp, &q, seen, true);
+        let limits: f64 = x
+            .closure
+            .iter()
+            .map(|c| (c - c.clamp(0.0, 1.0)).powi(2))
+            .sum();
+        e.total += self.settings.w_joint_limits * limits;
+        (e, world_from_tcp, q)
+    }
+
+    /// Seeded coordinate search from the initial placement.
+    fn refine(
+        &self,
+        p: &Preshape,
+        world_from_grasp: &Iso,
+        grasp_from_tcp: &Iso,
+        seen: &Observed,
+        seed: u64,
+    ) -> (Energy, Iso, Vec<f64>) {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut x = Placement {
+            closure: vec![0.5; p.fingers.len()],
+            offset: Vector3::zeros(),
+            twist: 0.0,
+        };
+        let mut best = self.evaluate(p, world_from_grasp, grasp_from_tcp, &x, seen);
+        // A start buried 2 cm in the cloud is not refined out of it within the offsets searched.
+        if best.0.penetration > 0.02 {
+            return best;
+        }
+        let n = x.closure.len();
+        let iterations = self.settings.iterations;
+        for it in 0..iterations {
+            let decay = 1.0 - it as f64 / iterations as f64;
+            let mut y = x.clone();
+            let k = rng.random_range(0..n + 4);
+            let step: f64 = rng.random_range(-1.0..1.0) * decay;
+            match k {
+                k if k < n => y.closure[k] = (y.closure[k] + 0.3 * step).clamp(0.0, 1.0),
+                k if k < n + 3 => y.offset[k - n] += 0.01 * step,
+                _ => y.twist += 0.3 * step,
+            }
+            let candidate = self.evaluate(p, world_from_grasp, grasp_from_tcp, &y, seen);
+            if candidate.0.total < best.0.total {
+                best = candidate;
+                x = y;
+            }
+        }
+        best
+    }
+}
+
+impl GraspGenerator for DexterousGenerator {
+    fn name(&self) -> &str {
+        "dexterous"
+    }
+
+    fn generate(&self, request: &GraspRequest) -> Vec<GraspCandidate> {
+        let s = &self.settings;
+        let cloud = &request.cloud.points;
+        let part: Vec<Point3<f64>> = cloud
+            .iter()
+            .zip(&request.mask.mask)
+            .filter(|(_, &m)| m)
+            .map(|(p, _)| *p)
+            .collect();
+        if part.len() < 10 {
+            return Vec::new();
+        }
+        let part_grid = VoxelGrid::new(&part, s.normal_radius);
+        let normals = estimate_normals(&part, &part_grid, s.normal_radius, &request.viewpoint);
+        let geometry = part_geometry(&part);
+        // Penetration is checked against the cloud thinned to one point per 5 mm voxel: the hand's
+        // smallest shape (a 9 mm capsule) still meets every surface, at a fraction of the points.
+        let thinned = thin(cloud, 0.005);
+        let seen = Observed {
+            cloud: &thinned,
+            cloud_grid: VoxelGrid::new(&thinned, 0.01),
+            part_grid: VoxelGrid::new(&part, 0.01),
+            part,
+            table_height: request.table_height,
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(request.seed ^ 0xD3C7_E20A);
+        let centers: Vec<usize> = (0..s.centers)
+            .map(|_| rng.random_range(0..seen.part.len()))
+            .collect();
+        let axis = geometry.axes[0];
+        let mut jobs = Vec::new();
+        for (ci, &c) in centers.iter().enumerate() {
+            // The cross-section of the part around the sampled point: its centre is where the grasp
+            // closes, so pads land on both sides of a bar.
+            let p0 = seen.part[c];
+            let slab: Vec<&Point3<f64>> = seen
+                .part
+                .iter()
+                .filter(|p| ((*p - p0).dot(&axis)).abs() < 0.012 && (*p - p0).norm() < 0.06)
+                .collect();
+            let center = slab.iter().map(|p| p.coords).sum::<Vector3<f64>>() / slab.len() as f64;
+            let n = normals[c];
+            let down = -Vector3::z();
+            let approaches = [
+                down,
+                -n,
+                (down - n).try_normalize(1e-6).unwrap_or(down),
+                (down + axis.cross(&down) * 0.5).normalize(),
+            ];
+            for (ai, a) in approaches.iter().take(s.approaches).enumerate() {
+                // Close across the part's long axis; for a compact part any direction across the
+                // approach.
+                let across = axis.cross(a);
+                let y = if across.norm() > 0.2 {
+                    across.normalize()
+                } else {
+                    a.cross(&Vector3::x())
+                        .try_normalize(1e-6)
+                        .unwrap_or(Vector3::y())
+                };
+                // Thumb on either side: mirror images of one grasp that put the arm on opposite
+                // sides, so one of them is usually within reach.
+                for &pi in self.preshapes_for(&geometry).iter().take(s.preshapes) {
+                    for side in [y, -y] {
+                        jobs.push((ci, ai, pi, Point3::from(center), *a, side));
+                    }
+                }
+            }
+        }
+        let found: Vec<Option<GraspCandidate>> = jobs
+            .par_iter()
+            .enumerate()
+            .map(|(k, &(_, _, pi, center, a, y))| {
+                let p = &self.hand.hand.preshapes[pi];
+                let world_from_grasp =
+                    Iso::from_parts(center.coords.into(), rotation_from_zy(&a, &y));
+                let grasp_from_tcp = self.tcp_from_grasp(p, 0.5).inverse();
+                let (e, world_from_tcp, q) = self.refine(
+                    p,
+                    &world_from_grasp,
+                    &grasp_from_tcp,
+                    &seen,
+                    request.seed.wrapping_add(k as u64 * 7919),
+                );
+                if e.penetration > s.max_penetration
+                    || e.table > 0.0
+                    || e.thumbs_on_part == 0
+                    || e.fingers_on_part == 0
+                {
+                    return None;
+                }
+                // The hand approaches open: that configuration must fit at the grasp pose too.
+                let open = self.energy(p, &world_from_tcp, &p.open, &seen, false);
+                if open.penetration > s.max_penetration || open.table > 0.0 {
+                    return None;
+                }
+                let poses = self.hand.tcp_from_links(&q);
+                let thumb = p
+                    .fingers
+                    .iter()
+                    .copied()
+                    .find(|&f| self.hand.hand.fingers[f].thumb)?;
+                let other = p
+                    .fingers
+                    .iter()
+                    .copied()
+                    .find(|&f| !self.hand.hand.fingers[f].thumb)?;
+                let contacts = [thumb, other].map(|f| world_from_tcp * self.hand.pad(f, &poses).0);
+                Some(GraspCandidate {
+                    world_from_tcp,
+                    width: (contacts[0] - contacts[1]).norm(),
+                    score: -e.total,
+                    contacts,
+                    hand: Some(HandGrasp {
+                        preshape: p.name.clone(),
+                        open: p.open.clone(),
+                        grasp: q,
+                        closed: p.closed.clone(),
+                        approach: world_from_grasp.rotation * Vector3::z(),
+                    }),
+                })
+            })
+            .collect();
+        let mut out: Vec<GraspCandidate> = found.into_iter().flatten().collect();
+        out.sort_by(|a, b| b.score.total_cmp(&a.score));
+        out.truncate(s.max_candidates);
+        out
+    }
+}
