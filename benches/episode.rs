@@ -129,7 +129,8 @@ fn benches(c: &mut Criterion) {
     let HandGeometry::Dexterous(hand) = &shadow.rigs["ur5e_shadow"].hand else {
         panic!("the UR5e carries a dexterous hand");
     };
-    let generator = DexterousGenerator::new(hand.clone(), shadow.settings.dexterous.clone());
+    let generator =
+        DexterousGenerator::new(hand.as_ref().clone(), shadow.settings.dexterous.clone());
     g.sample_size(10);
     g.bench_function("dexterous_mug_handle", |b| {
         b.iter(|| generator.generate(&request))

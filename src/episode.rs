@@ -73,6 +73,9 @@ pub struct MotionSettings {
     pub max_candidates: usize,
     /// Waypoint spacing of straight-line tool moves (m).
     pub waypoint_spacing: f64,
+    /// Largest joint change (rad) of an IK branch other than the nearest one that the planner tries
+    /// when the nearest collides.
+    pub max_branch_change: f64,
 }
 
 impl Default for MotionSettings {
@@ -87,6 +90,7 @@ impl Default for MotionSettings {
             hold: 2.0,
             max_candidates: 16,
             waypoint_spacing: 0.01,
+            max_branch_change: 2.5,
         }
     }
 }
@@ -119,7 +123,7 @@ pub struct EpisodeSettings {
 #[derive(Debug, Clone)]
 pub enum HandGeometry {
     ParallelJaw(GripperModel),
-    Dexterous(HandModel),
+    Dexterous(Box<HandModel>),
 }
 
 /// A robot prepared for episodes in one layout: mounted, with its gripper model and observation pose.
@@ -169,7 +173,7 @@ impl RobotRig {
                 robot.finger_joints().map(|j| j.child).collect(),
             ),
             Some(_) => (
-                HandGeometry::Dexterous(HandModel::from_robot(&robot)?),
+                HandGeometry::Dexterous(Box::new(HandModel::from_robot(&robot)?)),
                 Vec::new(),
             ),
         };
@@ -215,6 +219,9 @@ pub struct EpisodeRecord {
     pub grasp_rank: Option<usize>,
     pub grasp_score: Option<f64>,
     pub grasp_width: Option<f64>,
+    /// A dexterous grasp's pre-shape (`pinch`, `tripod`, `wrap`, `hook`); null for a parallel jaw.
+    #[serde(default)]
+    pub grasp_preshape: Option<String>,
     /// Executed grasp, world_from_tcp as [x, y, z, qx, qy, qz, qw].
     pub grasp_pose: Option<[f64; 7]>,
     /// The object's pose when the camera captured it, as [x, y, z, qx, qy, qz, qw].
@@ -270,6 +277,7 @@ impl EpisodeRecord {
             grasp_rank: None,
             grasp_score: None,
             grasp_width: None,
+            grasp_preshape: None,
             grasp_pose: None,
             object_pose: None,
             object_rise_m: 0.0,
@@ -423,75 +431,90 @@ fn plan_grasp(
             );
         let seed = robot.arm_q(start_q);
         let rng = rng.wrapping_add(1000 * k as u64);
-        let pregrasp = match ik.solve(&robot.model, &robot.arm, &pre, &seed, rng) {
+        let pregrasps = match ik.solve_branches(&robot.model, &robot.arm, &pre, &seed, rng) {
             Ok(q) => q,
             Err(e) => {
                 last_err = PlanError::Unreachable(format!("pregrasp: {e}"));
                 continue;
             }
         };
-        let approach_q = match line_ik(
-            robot,
-            ik,
-            &pre,
-            &grasp,
-            &pregrasp,
-            motion.waypoint_spacing,
-            rng + 1,
-        ) {
-            Ok(w) => w,
-            Err(e) => {
-                last_err = PlanError::Unreachable(format!("approach: {e}"));
+        // The nearest IK branch first; a closed-form solver's other branches when it collides (an arm
+        // whose wrist hangs below a level hand may clear the table with the wrist up).
+        for (branch, pregrasp) in pregrasps.into_iter().enumerate() {
+            // Another branch only when it is a re-configuration of at most `max_branch_change` rad per
+            // joint: beyond that the move swings the arm across the workspace for seconds.
+            let change = pregrasp
+                .iter()
+                .zip(&seed)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            if branch > 0 && change > motion.max_branch_change {
                 continue;
             }
-        };
-        let grasp_q = approach_q
-            .last()
-            .cloned()
-            .unwrap_or_else(|| pregrasp.clone());
-        let lift_q = match line_ik(
-            robot,
-            ik,
-            &grasp,
-            &lifted,
-            &grasp_q,
-            motion.waypoint_spacing,
-            rng + 500,
-        ) {
-            Ok(w) => w,
-            Err(e) => {
-                last_err = PlanError::Unreachable(format!("lift: {e}"));
+            let approach_q = match line_ik(
+                robot,
+                ik,
+                &pre,
+                &grasp,
+                &pregrasp,
+                motion.waypoint_spacing,
+                rng + 1,
+            ) {
+                Ok(w) => w,
+                Err(e) => {
+                    last_err = PlanError::Unreachable(format!("approach: {e}"));
+                    continue;
+                }
+            };
+            let grasp_q = approach_q
+                .last()
+                .cloned()
+                .unwrap_or_else(|| pregrasp.clone());
+            let lift_q = match line_ik(
+                robot,
+                ik,
+                &grasp,
+                &lifted,
+                &grasp_q,
+                motion.waypoint_spacing,
+                rng + 500,
+            ) {
+                Ok(w) => w,
+                Err(e) => {
+                    last_err = PlanError::Unreachable(format!("lift: {e}"));
+                    continue;
+                }
+            };
+            let clearance = std::iter::once(&pregrasp)
+                .chain(&approach_q)
+                .chain(&lift_q)
+                .map(|q| table_clearance(robot, q, &open_hand, table_height))
+                .fold(f64::INFINITY, f64::min);
+            if clearance < 0.002 {
+                last_err = PlanError::Collision(format!(
+                    "arm passes {:.1} mm from the table",
+                    clearance * 1e3
+                ));
                 continue;
             }
-        };
-        let clearance = std::iter::once(&pregrasp)
-            .chain(&approach_q)
-            .chain(&lift_q)
-            .map(|q| table_clearance(robot, q, &open_hand, table_height))
-            .fold(f64::INFINITY, f64::min);
-        if clearance < 0.002 {
-            last_err = PlanError::Collision(format!(
-                "arm passes {:.1} mm from the table",
-                clearance * 1e3
+            let dist: f64 = pregrasp
+                .iter()
+                .zip(&seed)
+                .map(|(a, b)| (a - b).powi(2))
+                .sum();
+            plans.push((
+                dist,
+                GraspPlan {
+                    pregrasp,
+                    approach: approach_q,
+                    lift: lift_q,
+                    width: candidate.width,
+                    open_hand: open_hand.clone(),
+                    closed_hand: closed_hand.clone(),
+                },
             ));
-            continue;
+            break;
         }
-        let dist: f64 = pregrasp
-            .iter()
-            .zip(&seed)
-            .map(|(a, b)| (a - b).powi(2))
-            .sum();
-        plans.push((
-            dist,
-            GraspPlan {
-                pregrasp,
-                approach: approach_q,
-                lift: lift_q,
-                width: candidate.width,
-                open_hand: open_hand.clone(),
-                closed_hand: closed_hand.clone(),
-            },
-        ));
     }
     plans
         .into_iter()
@@ -663,16 +686,30 @@ impl Executor<'_> {
             .iter()
             .map(|f| f.joints.iter().map(|&k| &robot.model.joints[k]).collect())
             .collect();
+        // Closing runs `close_overshoot` past the pre-shape's `closed` (within the joint limits), so a
+        // finger that meets the part only near the end of its path still squeezes it.
+        let end = 1.0 + hand.close_overshoot;
+        let limits: Vec<(f64, f64)> = (0..cmd.len())
+            .map(|d| {
+                robot
+                    .model
+                    .joints
+                    .iter()
+                    .find(|j| j.dof == Some(d))
+                    .map_or((f64::NEG_INFINITY, f64::INFINITY), |j| (j.lower, j.upper))
+            })
+            .collect();
         for _ in 0..steps {
             let mut rate = vec![0.0; cmd.len()];
             for (f, finger) in hand.fingers.iter().enumerate() {
-                if stopped[f] || progress[f] >= 1.0 {
+                if stopped[f] || progress[f] >= end {
                     continue;
                 }
-                progress[f] = (progress[f] + 1.0 / steps as f64).min(1.0);
+                progress[f] = (progress[f] + end / steps as f64).min(end);
                 for &d in &finger.dofs {
-                    cmd[d] = open[d] + (closed[d] - open[d]) * progress[f];
-                    rate[d] = (closed[d] - open[d]) / duration;
+                    let (lo, hi) = limits[d];
+                    cmd[d] = (open[d] + (closed[d] - open[d]) * progress[f]).clamp(lo, hi);
+                    rate[d] = (closed[d] - open[d]) * end / duration;
                 }
             }
             self.command(&arm, &arm_rate, &cmd, &rate);
@@ -797,6 +834,7 @@ impl Leader<'_> {
         rec.grasp_rank = l.grasp_rank;
         rec.grasp_score = l.grasp_score;
         rec.grasp_width = l.grasp_width;
+        rec.grasp_preshape = l.grasp_preshape.clone();
         rec.grasp_pose = l.grasp_pose;
     }
 }
@@ -1005,8 +1043,23 @@ fn observe_and_grasp(
     // once the fingers have closed, followed through lift and hold. The object's origin would count a
     // pendulum swing about a firmly held bail (a basket hanging from its handle) as slip; a missed
     // grasp leaves the point on the table while the hand rises, which reads as slip and no rise.
-    let object_from_tcp = ex.engine.object_pose().inverse() * ex.world_from_tcp();
-    let grasped_point = Point3::from(object_from_tcp.translation.vector);
+    // A hand's TCP is its palm frame at the wrist, a hand's length from where it holds: its grasped
+    // point is the centroid of its contacts once closed (the TCP when nothing touches).
+    let object_from_world = ex.engine.object_pose().inverse();
+    let contacts_at_close = ex.engine.robot_object_contacts();
+    let grasped_point = match robot.dexterous() {
+        Some(_) if !contacts_at_close.is_empty() => {
+            let sum: Vector3<f64> = contacts_at_close.iter().map(|c| c.point.coords).sum();
+            object_from_world * Point3::from(sum / contacts_at_close.len() as f64)
+        }
+        _ => Point3::from((object_from_world * ex.world_from_tcp()).translation.vector),
+    };
+    // Slip is the grasped point's displacement in the TCP frame. A parallel jaw's grasped point starts
+    // at the TCP (the origin); a hand's starts a hand's length from it.
+    let in_hand_start = match robot.dexterous() {
+        Some(_) => (ex.world_from_tcp().inverse() * ex.engine.object_pose() * grasped_point).coords,
+        None => Vector3::zeros(),
+    };
     ex.phase = "lift";
     let closed = ex.hand_cmd.clone();
     ex.follow(
@@ -1022,7 +1075,7 @@ fn observe_and_grasp(
     let sample_dt = sample_every as f64 * ex.engine.dt();
     let mut grip = Vec::new();
     let mut speed: Option<f64> = None;
-    let mut last = Vector3::zeros();
+    let mut last = in_hand_start;
     ex.phase = "hold";
     let traced = ex.trace.is_some();
     let mut timed_contacts = Vec::new();
@@ -1031,7 +1084,7 @@ fn observe_and_grasp(
         if k.is_multiple_of(sample_every) {
             let now =
                 (e.world_from_tcp().inverse() * e.engine.object_pose() * grasped_point).coords;
-            let moved = now.norm();
+            let moved = (now - in_hand_start).norm();
             slip = slip.max(moved);
             // Speed relative to the hand while the object still counts as held: a real slip out
             // of the hand is scored `slipped`, not an invariant violation.
@@ -1227,7 +1280,7 @@ fn perceive_and_plan(
             Box::new(AntipodalGenerator::new(g.clone(), settings.grasp.clone()))
         }
         HandGeometry::Dexterous(h) => Box::new(DexterousGenerator::new(
-            h.clone(),
+            h.as_ref().clone(),
             settings.dexterous.clone(),
         )),
     };
@@ -1299,6 +1352,7 @@ fn perceive_and_plan(
     }
     rec.grasp_score = Some(candidate.score);
     rec.grasp_width = Some(plan.width);
+    rec.grasp_preshape = candidate.hand.as_ref().map(|h| h.preshape.clone());
     rec.grasp_pose = Some(pose7(&candidate.world_from_tcp));
     Ok(Some((
         object_at_capture,

@@ -276,3 +276,25 @@ fn a_preshape_outside_the_joint_range_is_an_error_naming_it() {
         "{e}"
     );
 }
+
+/// grasp20 reports the experimental robot as not run; a scenario that opts in runs it.
+#[test]
+fn the_experimental_robot_runs_only_where_a_scenario_opts_in() {
+    use partgrasp::scenario::Scenario;
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let grasp20 = Scenario::load(&root.join("scenarios/grasp20.toml")).unwrap();
+    assert!(grasp20.specs.iter().all(|s| s.robot == "franka_panda"));
+    let skipped = &grasp20.unavailable_robots[0];
+    assert_eq!(skipped.robot, "ur5e_shadow");
+    assert!(
+        skipped.reason.contains("shadow-quick"),
+        "{}",
+        skipped.reason
+    );
+    let quick = Scenario::load(&root.join("scenarios/shadow-quick.toml")).unwrap();
+    assert_eq!(quick.specs.len(), 20);
+    assert!(quick.specs.iter().all(|s| s.robot == "ur5e_shadow"));
+    assert!(quick.unavailable_robots.is_empty());
+    // The parallel-jaw model is the Franka's alone.
+    assert!(partgrasp::grasp::GripperModel::from_robot(&ur5e_shadow()).is_none());
+}

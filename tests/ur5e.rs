@@ -105,3 +105,34 @@ fn a_chain_that_is_not_a_ur_arm_is_refused_with_a_reason() {
     let err = UrAnalyticIk::new(&model, &chain).unwrap_err().to_string();
     assert!(err.contains("closed-form UR IK"), "{err}");
 }
+
+/// The planner walks the closed form's branches nearest-first when the nearest collides: every branch
+/// reaches the pose, they come sorted by distance to the seed, and the first is what `solve` returns.
+#[test]
+fn branches_come_nearest_first_and_the_first_is_the_solution() {
+    let (model, chain) = ur5e();
+    let ik = UrAnalyticIk::new(&model, &chain).expect("the URDF has UR geometry");
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    for _ in 0..100 {
+        let q: Vec<f64> = (0..6).map(|_| rng.random_range(-PI..PI)).collect();
+        let seed: Vec<f64> = q.iter().map(|v| v + rng.random_range(-0.3..0.3)).collect();
+        let target = chain.forward(&model, &q);
+        let branches = ik
+            .solve_branches(&model, &chain, &target, &seed, 0)
+            .unwrap();
+        assert!(!branches.is_empty());
+        let dist =
+            |b: &Vec<f64>| -> f64 { b.iter().zip(&seed).map(|(a, s)| (a - s).powi(2)).sum() };
+        for w in branches.windows(2) {
+            assert!(dist(&w[0]) <= dist(&w[1]));
+        }
+        for b in &branches {
+            let (dp, _) = pose_error(&chain.forward(&model, b), &target);
+            assert!(dp < 1e-6, "{dp}");
+        }
+        assert_eq!(
+            ik.solve(&model, &chain, &target, &seed, 0).unwrap(),
+            branches[0]
+        );
+    }
+}

@@ -1,24 +1,27 @@
 //! Dexterous grasps for a multi-fingered hand, from the point cloud and the part mask only — the role
 //! DexGraspNet 2.0 plays in the paper.
 //!
-//! 1. **Palm poses** are sampled around the masked part: a seeded set of part points, each with its
-//!    estimated surface normal and the part's principal axis (PCA of the masked points). Per pre-shape,
-//!    the grasp frame's approach runs against the surface normal or straight down, and its opposition
-//!    axis (thumb → fingers) across the part's principal axis for elongated parts, so the fingers wrap
-//!    across a handle rather than along it.
-//! 2. **The pre-shape** comes from the part's size and shape: `pinch` (thumb against index and middle
-//!    fingertips) for small or thin parts, `tripod` for compact round ones (a cap, a knob), `wrap`
-//!    (all fingers and the thumb around it) for bars within the hand's span, `hook` for a bar reached
-//!    from above with room under it (a bail).
-//! 3. **Refinement** minimizes an energy over the part points in the spirit of DexGraspNet (Wang et
-//!    al., ICRA 2023): contact distance of each closing finger's pad to the part's surface, a
-//!    force-closure term (the contact normals should cancel), hand–cloud penetration (all observed
-//!    points, not only the part's), table penetration and a joint-range penalty. The variables are
-//!    each closing finger's closure along its pre-shape and a small palm offset and twist; a seeded
-//!    random-restart coordinate search minimizes it (no gradients: the hand model is parry shapes).
-//! 4. Candidates whose hand penetrates the observed cloud or the table, or whose pads stay far from
-//!    the part, are rejected; the rest are ranked by energy and returned with the wrist (TCP) pose, the
-//!    open (pregrasp) configuration, the refined contact configuration and the closing target.
+//! 1. **Grasp centres**: seeded part points, the half of twice as many nearest the observed object's
+//!    centroid (a hand resists little torque, so a pan is held by the root of its handle); each becomes
+//!    the middle of the bounding box of the part points in a slab across the part's principal axis
+//!    (PCA of the masked points), since one view sees mostly a bar's top.
+//! 2. **Palm poses**: the approach runs straight down or against the estimated surface normal; the
+//!    opposition axis (thumb → fingers) across the part's principal axis, the thumb on either side,
+//!    and twisted about the approach (`twists`) so the arm can reach the hand from other directions.
+//! 3. **The pre-shape** comes from the part's size and shape: `wrap` (all fingers and the thumb) for a
+//!    bar within the hand's span, `tripod` (thumb against index and middle) for every part, `hook` for
+//!    a level bar, `pinch` for thin or small parts; the first `preshapes` that apply are tried.
+//! 4. **Refinement** starts at the closure whose pad aperture is the part's observed width and
+//!    minimizes an energy in the spirit of DexGraspNet (Wang et al., ICRA 2023): contact distance of
+//!    each closing finger's pad to the part's points, a force-closure term (the pad normals should
+//!    cancel), hand–cloud penetration (all observed points, not only the part's), table penetration and
+//!    a joint-range penalty. The variables are each closing finger's closure along its pre-shape and a
+//!    small palm offset and twist; a seeded coordinate search minimizes it (no gradients: the hand model
+//!    is parry shapes). Inside the search only the palm and fingers are checked against the cloud.
+//! 5. Candidates whose whole hand (closed, and open as it approaches) penetrates the observed cloud or
+//!    comes near the table, or whose thumb or fingers stay far from the part, are rejected; the rest
+//!    are ranked by energy plus a lever-arm penalty and returned with the wrist (TCP) pose, the approach,
+//!    the open (pregrasp) configuration, the refined contact configuration and the closing target.
 //!
 //! Our own code: no crate generates dexterous grasps (DexGraspNet is Python and learned).
 
@@ -58,10 +61,15 @@ pub struct DexterousSettings {
     pub w_force_closure: f64,
     pub w_penetration: f64,
     pub w_joint_limits: f64,
+    /// Ranking penalty per metre between the grasp centre and the observed object's centroid (the
+    /// lever arm gravity turns the part with).
+    pub w_torque: f64,
     /// Candidates returned at most.
     pub max_candidates: usize,
     /// Pre-shapes tried per grasp centre, in the order the part's shape ranks them.
     pub preshapes: usize,
+    /// Rotations of the grip about the approach tried per centre (rad).
+    pub twists: Vec<f64>,
 }
 
 impl Default for DexterousSettings {
@@ -78,8 +86,10 @@ impl Default for DexterousSettings {
             w_force_closure: 10.0,
             w_penetration: 1.0 / (0.002 * 0.002),
             w_joint_limits: 100.0,
+            w_torque: 300.0,
             max_candidates: 16,
             preshapes: 2,
+            twists: vec![0.0, 0.6, -0.6],
         }
     }
 }
@@ -299,7 +309,7 @@ impl DexterousGenerator {
     /// The pre-shape's grasp frame in the TCP frame at closure `s` (all closing fingers alike): origin
     /// midway between the thumb's pad and the mean of the other closing pads, y from the thumb
     /// towards the fingers, z the pre-shape's approach.
-    fn tcp_from_grasp(&self, p: &Preshape, s: f64) -> Iso {
+    fn tcp_from_grasp(&self, p: &Preshape, s: f64) -> (Iso, f64) {
         let hand = &self.hand.hand;
         let q = configure(p, hand, &vec![s; p.fingers.len()]);
         let poses = self.hand.tcp_from_links(&q);
@@ -318,7 +328,21 @@ impl DexterousGenerator {
         let (thumb, others) = (thumb / nt.max(1.0), others / no.max(1.0));
         let origin = (thumb + others) / 2.0;
         let rot = rotation_from_zy(&p.approach, &(others - thumb));
-        Iso::from_parts(origin.into(), rot)
+        (Iso::from_parts(origin.into(), rot), (others - thumb).norm())
+    }
+
+    /// The closure at which the pre-shape's pads are `width` apart (searched on a 5 % grid), and the
+    /// grasp frame there.
+    fn closure_for_width(&self, p: &Preshape, width: f64) -> (f64, Iso) {
+        (0..=20)
+            .map(|k| {
+                let s = k as f64 / 20.0;
+                let (frame, aperture) = self.tcp_from_grasp(p, s);
+                ((aperture - width).abs(), s, frame)
+            })
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .map(|(_, s, frame)| (s, frame))
+            .unwrap_or((0.5, Iso::identity()))
     }
 
     /// Pre-shapes worth trying for this part, by its size and shape.
@@ -330,12 +354,12 @@ impl DexterousGenerator {
         // Two fingers against the thumb resist the part turning about the grip axis better than one,
         // so the tripod comes first for every part; a bar within the hand's span is also wrapped, a
         // level bar hooked, and a thin or small part pinched.
-        names.push("tripod");
         if elongated && (0.012..=0.045).contains(&cross) {
             names.push("wrap");
-            if g.axes[0].z.abs() < 0.5 {
-                names.push("hook");
-            }
+        }
+        names.push("tripod");
+        if elongated && (0.012..=0.045).contains(&cross) && g.axes[0].z.abs() < 0.5 {
+            names.push("hook");
         }
         if cross < 0.03 || g.extents[0] < 0.04 {
             names.push("pinch");
@@ -353,6 +377,7 @@ impl DexterousGenerator {
         q: &[f64],
         seen: &Observed,
         with_contacts: bool,
+        whole_hand: bool,
     ) -> Energy {
         let s = &self.settings;
         let hand = &self.hand.hand;
@@ -361,7 +386,12 @@ impl DexterousGenerator {
             ..Energy::default()
         };
         let mut pen_sum = 0.0;
-        for shape in self.hand.shapes(q) {
+        // The refinement moves the fingers and nudges the palm: there only they are checked against
+        // the cloud (the forearm, camera and wrist barely move, and their shapes cover the most cells);
+        // the whole hand is checked once at the end.
+        let shapes = self.hand.shapes(q);
+        let moving = |link: usize| link == hand.palm_link || hand.finger_of_link(link).is_some();
+        for shape in shapes.iter().filter(|sh| whole_hand || moving(sh.link)) {
             let world_from_shape = world_from_tcp * shape.tcp_from_shape;
             let pose = to_pose(&world_from_shape);
             let aabb = shape.shape.compute_aabb(&pose);
@@ -427,7 +457,7 @@ impl DexterousGenerator {
             )
             * grasp_from_tcp;
         let q = configure(p, &self.hand.hand, &x.closure);
-        let mut e = self.energy(p, &world_from_tcp, &q, seen, true);
+        let mut e = self.energy(p, &world_from_tcp, &q, seen, true, false);
         let limits: f64 = x
             .closure
             .iter()
@@ -443,12 +473,13 @@ impl DexterousGenerator {
         p: &Preshape,
         world_from_grasp: &Iso,
         grasp_from_tcp: &Iso,
+        start_closure: f64,
         seen: &Observed,
         seed: u64,
     ) -> (Energy, Iso, Vec<f64>) {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut x = Placement {
-            closure: vec![0.5; p.fingers.len()],
+            closure: vec![start_closure; p.fingers.len()],
             offset: Vector3::zeros(),
             twist: 0.0,
         };
@@ -504,18 +535,30 @@ impl GraspGenerator for DexterousGenerator {
         let thinned = thin(cloud, 0.005);
         let seen = Observed {
             cloud: &thinned,
-            cloud_grid: VoxelGrid::new(&thinned, 0.01),
+            cloud_grid: VoxelGrid::new(&thinned, 0.02),
             part_grid: VoxelGrid::new(&part, 0.01),
             part,
             table_height: request.table_height,
         };
         let mut rng = ChaCha8Rng::seed_from_u64(request.seed ^ 0xD3C7_E20A);
-        let centers: Vec<usize> = (0..s.centers)
+        // The observed object's centroid stands in for its centre of mass: a hand's grip resists
+        // little torque, so among the part's points those nearest the rest of the object are held
+        // first (a pan by the root of its handle, not its end). Twice the centres are drawn and the
+        // nearer half kept.
+        let n = cloud.len().max(1) as f64;
+        let centroid = Point3::from(cloud.iter().map(|p| p.coords).sum::<Vector3<f64>>() / n);
+        let mut drawn: Vec<usize> = (0..2 * s.centers)
             .map(|_| rng.random_range(0..seen.part.len()))
             .collect();
+        drawn.sort_by(|&a, &b| {
+            (seen.part[a] - centroid)
+                .norm()
+                .total_cmp(&(seen.part[b] - centroid).norm())
+        });
+        let centers: Vec<usize> = drawn.into_iter().take(s.centers).collect();
         let axis = geometry.axes[0];
         let mut jobs = Vec::new();
-        for (ci, &c) in centers.iter().enumerate() {
+        for &c in &centers {
             // The cross-section of the part around the sampled point: its centre is where the grasp
             // closes, so pads land on both sides of a bar.
             let p0 = seen.part[c];
@@ -524,7 +567,16 @@ impl GraspGenerator for DexterousGenerator {
                 .iter()
                 .filter(|p| ((*p - p0).dot(&axis)).abs() < 0.012 && (*p - p0).norm() < 0.06)
                 .collect();
-            let center = slab.iter().map(|p| p.coords).sum::<Vector3<f64>>() / slab.len() as f64;
+            // The middle of the slab's bounding box, not its centroid: a single view sees mostly the
+            // top of a bar, and the centroid would put the grasp above the bar's axis.
+            let (lo, hi) = slab.iter().fold(
+                (
+                    Vector3::repeat(f64::INFINITY),
+                    Vector3::repeat(f64::NEG_INFINITY),
+                ),
+                |(lo, hi), p| (lo.inf(&p.coords), hi.sup(&p.coords)),
+            );
+            let center = (lo + hi) / 2.0;
             let n = normals[c];
             let down = -Vector3::z();
             let approaches = [
@@ -533,7 +585,7 @@ impl GraspGenerator for DexterousGenerator {
                 (down - n).try_normalize(1e-6).unwrap_or(down),
                 (down + axis.cross(&down) * 0.5).normalize(),
             ];
-            for (ai, a) in approaches.iter().take(s.approaches).enumerate() {
+            for a in approaches.iter().take(s.approaches) {
                 // Close across the part's long axis; for a compact part any direction across the
                 // approach.
                 let across = axis.cross(a);
@@ -544,11 +596,24 @@ impl GraspGenerator for DexterousGenerator {
                         .try_normalize(1e-6)
                         .unwrap_or(Vector3::y())
                 };
+                // The part's width across the grip, from the slab's visible points.
+                let (lo, hi) =
+                    slab.iter()
+                        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+                            let t = p.coords.dot(&y);
+                            (lo.min(t), hi.max(t))
+                        });
+                let width = (hi - lo).max(0.005);
                 // Thumb on either side: mirror images of one grasp that put the arm on opposite
                 // sides, so one of them is usually within reach.
+                // Twisted about the approach too: the grip then crosses a bar obliquely, but the arm
+                // reaches the hand from other directions.
                 for &pi in self.preshapes_for(&geometry).iter().take(s.preshapes) {
                     for side in [y, -y] {
-                        jobs.push((ci, ai, pi, Point3::from(center), *a, side));
+                        for &twist in &s.twists {
+                            let side = UnitQuaternion::from_scaled_axis(*a * twist) * side;
+                            jobs.push((pi, Point3::from(center), *a, side, width));
+                        }
                     }
                 }
             }
@@ -556,19 +621,29 @@ impl GraspGenerator for DexterousGenerator {
         let found: Vec<Option<GraspCandidate>> = jobs
             .par_iter()
             .enumerate()
-            .map(|(k, &(_, _, pi, center, a, y))| {
+            .map(|(k, &(pi, center, a, y, width))| {
                 let p = &self.hand.hand.preshapes[pi];
                 let world_from_grasp =
                     Iso::from_parts(center.coords.into(), rotation_from_zy(&a, &y));
-                let grasp_from_tcp = self.tcp_from_grasp(p, 0.5).inverse();
+                // Start with the pads on the part's sides: the closure whose aperture is the part's
+                // width across the grip.
+                let (start_closure, tcp_from_grasp) = self.closure_for_width(p, width);
+                let grasp_from_tcp = tcp_from_grasp.inverse();
                 let (e, world_from_tcp, q) = self.refine(
                     p,
                     &world_from_grasp,
                     &grasp_from_tcp,
+                    start_closure,
                     &seen,
                     request.seed.wrapping_add(k as u64 * 7919),
                 );
-                if e.penetration > s.max_penetration
+                if e.penetration > s.max_penetration || e.table > 0.0 {
+                    return None;
+                }
+                let whole = self.energy(p, &world_from_tcp, &q, &seen, false, true);
+                if whole.penetration > s.max_penetration
+                    || whole.table > 0.0
+                    || e.penetration > s.max_penetration
                     || e.table > 0.0
                     || e.thumbs_on_part == 0
                     || e.fingers_on_part == 0
@@ -576,7 +651,7 @@ impl GraspGenerator for DexterousGenerator {
                     return None;
                 }
                 // The hand approaches open: that configuration must fit at the grasp pose too.
-                let open = self.energy(p, &world_from_tcp, &p.open, &seen, false);
+                let open = self.energy(p, &world_from_tcp, &p.open, &seen, false, true);
                 if open.penetration > s.max_penetration || open.table > 0.0 {
                     return None;
                 }
@@ -595,7 +670,9 @@ impl GraspGenerator for DexterousGenerator {
                 Some(GraspCandidate {
                     world_from_tcp,
                     width: (contacts[0] - contacts[1]).norm(),
-                    score: -e.total,
+                    score: -e.total
+                        - s.w_torque
+                            * (world_from_grasp.translation.vector - centroid.coords).norm(),
                     contacts,
                     hand: Some(HandGrasp {
                         preshape: p.name.clone(),

@@ -38,8 +38,11 @@ fn transform(iso: &Iso) -> rerun::Transform3D {
     )
 }
 
+/// Vertex positions and triangle indices.
+type TriangleMesh = (Vec<[f32; 3]>, Vec<[u32; 3]>);
+
 /// A shape as a triangle mesh in the frame `pose` is given in.
-fn mesh_of(pose: &Iso, shape: &SharedShape) -> Option<(Vec<[f32; 3]>, Vec<[u32; 3]>)> {
+fn mesh_of(pose: &Iso, shape: &SharedShape) -> Option<TriangleMesh> {
     let (vertices, triangles): (Vec<parry3d::math::Vector>, Vec<[u32; 3]>) =
         if let Some(c) = shape.as_cuboid() {
             c.to_trimesh()

@@ -24,6 +24,26 @@ pub trait InverseKinematics {
         seed: &[f64],
         rng_seed: u64,
     ) -> Result<Vec<f64>>;
+
+    /// Every distinct solution the solver knows for `base_from_tool`, nearest to `seed` first (a
+    /// closed form's branches); by default the one [`Self::solve`] finds. A planner walks these when the
+    /// nearest one collides.
+    fn solve_branches(
+        &self,
+        model: &RobotModel,
+        chain: &SerialChain,
+        base_from_tool: &Iso,
+        seed: &[f64],
+        rng_seed: u64,
+    ) -> Result<Vec<Vec<f64>>> {
+        Ok(vec![self.solve(
+            model,
+            chain,
+            base_from_tool,
+            seed,
+            rng_seed,
+        )?])
+    }
 }
 
 #[derive(Debug, Clone, Copy)]

@@ -489,6 +489,10 @@ pub struct DexterousSpec {
     pub fixed_joints: Vec<String>,
     /// Closing stops a finger once its servo pushes with this fraction of its effort limit.
     pub stop_effort_fraction: f64,
+    /// How far past each pre-shape's `closed` the closing motion continues (a fraction of the
+    /// open → closed path), so a finger meeting the part late still squeezes.
+    #[serde(default)]
+    pub close_overshoot: f64,
     pub preshapes: Vec<PreshapeSpec>,
 }
 
@@ -561,6 +565,7 @@ pub struct DexterousHand {
     /// DOFs held at zero (the wrist).
     pub fixed_dofs: Vec<usize>,
     pub stop_effort_fraction: f64,
+    pub close_overshoot: f64,
     pub preshapes: Vec<Preshape>,
 }
 
@@ -955,7 +960,7 @@ fn resolve_hand(model: &RobotModel, spec: &DexterousSpec, path: &Path) -> Result
             })
             .collect::<Result<Vec<_>>>()?;
         let approach = Vector3::from(p.approach);
-        if !(approach.norm() > 0.5) {
+        if approach.norm() <= 0.5 || !approach.norm().is_finite() {
             return Err(Error::invalid(
                 path,
                 format!("hand.preshapes[{i}].approach"),
@@ -982,6 +987,7 @@ fn resolve_hand(model: &RobotModel, spec: &DexterousSpec, path: &Path) -> Result
         fingers,
         fixed_dofs,
         stop_effort_fraction: spec.stop_effort_fraction,
+        close_overshoot: spec.close_overshoot,
         preshapes,
     })
 }

@@ -214,8 +214,22 @@ impl InverseKinematics for UrAnalyticIk {
         seed: &[f64],
         rng_seed: u64,
     ) -> Result<Vec<f64>> {
+        let mut all = self.solve_branches(model, chain, base_from_tool, seed, rng_seed)?;
+        Ok(all.swap_remove(0))
+    }
+
+    /// All branches that reach the target inside the limits, nearest to `seed` first; the numeric
+    /// solver's one solution when none does.
+    fn solve_branches(
+        &self,
+        model: &RobotModel,
+        chain: &SerialChain,
+        base_from_tool: &Iso,
+        seed: &[f64],
+        rng_seed: u64,
+    ) -> Result<Vec<Vec<f64>>> {
         let q6_seed = seed.get(self.chain_index[5]).copied().unwrap_or(0.0);
-        let mut best: Option<(f64, Vec<f64>)> = None;
+        let mut found: Vec<(f64, Vec<f64>)> = Vec::new();
         for branch in self.solve_all(base_from_tool, q6_seed) {
             let mut q = seed.to_vec();
             let mut inside = true;
@@ -242,15 +256,19 @@ impl InverseKinematics for UrAnalyticIk {
                 continue;
             }
             let dist: f64 = q.iter().zip(seed).map(|(a, b)| (a - b).powi(2)).sum();
-            if best.as_ref().is_none_or(|(d, _)| dist < *d) {
-                best = Some((dist, q));
-            }
+            found.push((dist, q));
         }
-        match best {
-            Some((_, q)) => Ok(q),
-            None => self
-                .fallback
-                .solve(model, chain, base_from_tool, seed, rng_seed),
+        if found.is_empty() {
+            return Ok(vec![self.fallback.solve(
+                model,
+                chain,
+                base_from_tool,
+                seed,
+                rng_seed,
+            )?]);
         }
+        // Stable on ties: branches keep the closed form's order.
+        found.sort_by(|a, b| a.0.total_cmp(&b.0));
+        Ok(found.into_iter().map(|(_, q)| q).collect())
     }
 }
