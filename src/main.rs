@@ -903,10 +903,7 @@ fn run(args: RunArgs) -> Result<()> {
         )?;
     }
     for u in &scenario.unavailable_robots {
-        eprintln!(
-            "warning: robot {} is not available yet ({}); its episodes are not run",
-            u.robot, u.reason
-        );
+        eprintln!("warning: robot {} is not run here ({})", u.robot, u.reason);
     }
     if captures {
         scenario.settings.capture_dir = Some(dir.join("captures"));
