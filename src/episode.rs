@@ -681,34 +681,31 @@ impl Executor<'_> {
         let mut progress = vec![0.0f64; hand.fingers.len()];
         let mut stopped = vec![false; hand.fingers.len()];
         let mut cmd = open.to_vec();
-        let joints: Vec<Vec<&crate::robot::Joint>> = hand
+        // Each finger's joints with their DOFs (every finger joint is movable).
+        let joints: Vec<Vec<(&crate::robot::Joint, usize)>> = hand
             .fingers
             .iter()
-            .map(|f| f.joints.iter().map(|&k| &robot.model.joints[k]).collect())
+            .map(|f| {
+                f.joints
+                    .iter()
+                    .map(|&k| &robot.model.joints[k])
+                    .filter_map(|j| Some((j, j.dof?)))
+                    .collect()
+            })
             .collect();
         // Closing runs `close_overshoot` past the pre-shape's `closed` (within the joint limits), so a
         // finger that meets the part only near the end of its path still squeezes it.
         let end = 1.0 + hand.close_overshoot;
-        let limits: Vec<(f64, f64)> = (0..cmd.len())
-            .map(|d| {
-                robot
-                    .model
-                    .joints
-                    .iter()
-                    .find(|j| j.dof == Some(d))
-                    .map_or((f64::NEG_INFINITY, f64::INFINITY), |j| (j.lower, j.upper))
-            })
-            .collect();
         for _ in 0..steps {
             let mut rate = vec![0.0; cmd.len()];
-            for (f, finger) in hand.fingers.iter().enumerate() {
+            for (f, js) in joints.iter().enumerate() {
                 if stopped[f] || progress[f] >= end {
                     continue;
                 }
                 progress[f] = (progress[f] + end / steps as f64).min(end);
-                for &d in &finger.dofs {
-                    let (lo, hi) = limits[d];
-                    cmd[d] = (open[d] + (closed[d] - open[d]) * progress[f]).clamp(lo, hi);
+                for &(j, d) in js {
+                    cmd[d] =
+                        (open[d] + (closed[d] - open[d]) * progress[f]).clamp(j.lower, j.upper);
                     rate[d] = (closed[d] - open[d]) * end / duration;
                 }
             }
@@ -716,13 +713,10 @@ impl Executor<'_> {
             self.step()?;
             let q = self.engine.joint_positions();
             for (f, js) in joints.iter().enumerate() {
-                let pushing = js.iter().any(|j| {
-                    j.dof.is_some_and(|d| {
-                        (robot.control.finger_stiffness * (cmd[d] - q[d])).abs()
-                            >= hand.stop_effort_fraction * j.effort
-                    })
+                stopped[f] |= js.iter().any(|&(j, d)| {
+                    (robot.control.finger_stiffness * (cmd[d] - q[d])).abs()
+                        >= hand.stop_effort_fraction * j.effort
                 });
-                stopped[f] |= pushing;
             }
         }
         let zero = vec![0.0; cmd.len()];
@@ -1045,20 +1039,26 @@ fn observe_and_grasp(
     // grasp leaves the point on the table while the hand rises, which reads as slip and no rise.
     // A hand's TCP is its palm frame at the wrist, a hand's length from where it holds: its grasped
     // point is the centroid of its contacts once closed (the TCP when nothing touches).
+    // Slip is the grasped point's displacement in the TCP frame, from `in_hand_start`: the origin for
+    // a point at the TCP.
     let object_from_world = ex.engine.object_pose().inverse();
-    let contacts_at_close = ex.engine.robot_object_contacts();
-    let grasped_point = match robot.dexterous() {
-        Some(_) if !contacts_at_close.is_empty() => {
-            let sum: Vector3<f64> = contacts_at_close.iter().map(|c| c.point.coords).sum();
-            object_from_world * Point3::from(sum / contacts_at_close.len() as f64)
-        }
-        _ => Point3::from((object_from_world * ex.world_from_tcp()).translation.vector),
+    let at_tcp = || {
+        let point = Point3::from((object_from_world * ex.world_from_tcp()).translation.vector);
+        (point, Vector3::zeros())
     };
-    // Slip is the grasped point's displacement in the TCP frame. A parallel jaw's grasped point starts
-    // at the TCP (the origin); a hand's starts a hand's length from it.
-    let in_hand_start = match robot.dexterous() {
-        Some(_) => (ex.world_from_tcp().inverse() * ex.engine.object_pose() * grasped_point).coords,
-        None => Vector3::zeros(),
+    let (grasped_point, in_hand_start) = match robot.dexterous() {
+        None => at_tcp(),
+        Some(_) => {
+            let contacts = ex.engine.robot_object_contacts();
+            if contacts.is_empty() {
+                at_tcp()
+            } else {
+                let sum: Vector3<f64> = contacts.iter().map(|c| c.point.coords).sum();
+                let point = object_from_world * Point3::from(sum / contacts.len() as f64);
+                let tcp_from_object = ex.world_from_tcp().inverse() * ex.engine.object_pose();
+                (point, (tcp_from_object * point).coords)
+            }
+        }
     };
     ex.phase = "lift";
     let closed = ex.hand_cmd.clone();

@@ -213,7 +213,6 @@ mod tests {
         crate::robot::DexterousHand {
             palm_link: 1,
             fingers: vec![finger("th", true, 5), finger("ff", false, 6)],
-            fixed_dofs: Vec::new(),
             stop_effort_fraction: 0.9,
             close_overshoot: 0.0,
             preshapes: Vec::new(),

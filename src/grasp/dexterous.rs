@@ -14,10 +14,10 @@
 //! 4. **Refinement** starts at the closure whose pad aperture is the part's observed width and
 //!    minimizes an energy in the spirit of DexGraspNet (Wang et al., ICRA 2023): contact distance of
 //!    each closing finger's pad to the part's points, a force-closure term (the pad normals should
-//!    cancel), hand–cloud penetration (all observed points, not only the part's), table penetration and
-//!    a joint-range penalty. The variables are each closing finger's closure along its pre-shape and a
-//!    small palm offset and twist; a seeded coordinate search minimizes it (no gradients: the hand model
-//!    is parry shapes). Inside the search only the palm and fingers are checked against the cloud.
+//!    cancel), hand–cloud penetration (all observed points, not only the part's) and table penetration.
+//!    The variables are each closing finger's closure along its pre-shape, kept in [0, 1] so the joints
+//!    stay within the pre-shape's range (validated against the URDF limits), and a small palm offset and
+//!    twist; a seeded coordinate search minimizes it (no gradients: the hand model is parry shapes). Inside the search only the palm and fingers are checked against the cloud.
 //! 5. Candidates whose whole hand (closed, and open as it approaches) penetrates the observed cloud or
 //!    comes near the table, or whose thumb or fingers stay far from the part, are rejected; the rest
 //!    are ranked by energy plus a lever-arm penalty and returned with the wrist (TCP) pose, the approach,
@@ -60,7 +60,6 @@ pub struct DexterousSettings {
     pub w_distance: f64,
     pub w_force_closure: f64,
     pub w_penetration: f64,
-    pub w_joint_limits: f64,
     /// Ranking penalty per metre between the grasp centre and the observed object's centroid (the
     /// lever arm gravity turns the part with).
     pub w_torque: f64,
@@ -85,7 +84,6 @@ impl Default for DexterousSettings {
             w_distance: 1.0 / (0.005 * 0.005),
             w_force_closure: 10.0,
             w_penetration: 1.0 / (0.002 * 0.002),
-            w_joint_limits: 100.0,
             w_torque: 300.0,
             max_candidates: 16,
             preshapes: 2,
@@ -164,9 +162,14 @@ impl HandModel {
 
     /// The hand's collision shapes in the TCP frame.
     pub fn shapes(&self, hand: &[f64]) -> Vec<HandShape> {
-        let poses = self.tcp_from_links(hand);
+        self.shapes_at(&self.tcp_from_links(hand), |_| true)
+    }
+
+    /// The collision shapes of the links `keep` accepts, for link poses from [`Self::tcp_from_links`].
+    fn shapes_at(&self, poses: &[Iso], keep: impl Fn(usize) -> bool) -> Vec<HandShape> {
         self.links
             .iter()
+            .filter(|&&l| keep(l))
             .flat_map(|&l| self.model.links[l].collisions.iter().map(move |c| (l, c)))
             .map(|(l, c)| {
                 let (shape, tcp_from_shape) = c.posed(&poses[l]);
@@ -200,10 +203,6 @@ impl HandModel {
         let flex = j.axis.into_inner().cross(&Vector3::z()).normalize();
         let local = Point3::new(0.0, 0.0, center_z + 0.2 * half) + flex * radius;
         (pose * local, pose.rotation * flex)
-    }
-
-    pub fn dof_count(&self) -> usize {
-        self.model.dof_count
     }
 }
 
@@ -291,20 +290,6 @@ struct Placement {
     twist: f64,
 }
 
-/// One point per occupied voxel of side `cell` (the first in cloud order, so the result is
-/// deterministic).
-fn thin(points: &[Point3<f64>], cell: f64) -> Vec<Point3<f64>> {
-    let mut seen = std::collections::HashSet::new();
-    points
-        .iter()
-        .filter(|p| {
-            let key = (p.coords / cell).map(|v| v.floor() as i64);
-            seen.insert((key.x, key.y, key.z))
-        })
-        .copied()
-        .collect()
-}
-
 impl DexterousGenerator {
     /// The pre-shape's grasp frame in the TCP frame at closure `s` (all closing fingers alike): origin
     /// midway between the thumb's pad and the mean of the other closing pads, y from the thumb
@@ -331,18 +316,15 @@ impl DexterousGenerator {
         (Iso::from_parts(origin.into(), rot), (others - thumb).norm())
     }
 
-    /// The closure at which the pre-shape's pads are `width` apart (searched on a 5 % grid), and the
-    /// grasp frame there.
-    fn closure_for_width(&self, p: &Preshape, width: f64) -> (f64, Iso) {
+    /// The pre-shape's grasp frame and pad aperture on a 5 % grid of closures.
+    fn aperture_table(&self, p: &Preshape) -> Vec<(f64, Iso, f64)> {
         (0..=20)
             .map(|k| {
                 let s = k as f64 / 20.0;
                 let (frame, aperture) = self.tcp_from_grasp(p, s);
-                ((aperture - width).abs(), s, frame)
+                (s, frame, aperture)
             })
-            .min_by(|a, b| a.0.total_cmp(&b.0))
-            .map(|(_, s, frame)| (s, frame))
-            .unwrap_or((0.5, Iso::identity()))
+            .collect()
     }
 
     /// Pre-shapes worth trying for this part, by its size and shape.
@@ -350,15 +332,16 @@ impl DexterousGenerator {
         let hand = &self.hand.hand;
         let elongated = g.extents[0] > 2.5 * g.extents[1];
         let cross = g.extents[1];
+        let bar = elongated && (0.012..=0.045).contains(&cross);
         let mut names = Vec::new();
-        // Two fingers against the thumb resist the part turning about the grip axis better than one,
-        // so the tripod comes first for every part; a bar within the hand's span is also wrapped, a
-        // level bar hooked, and a thin or small part pinched.
-        if elongated && (0.012..=0.045).contains(&cross) {
+        // A bar within the hand's span is wrapped first; every part gets the tripod (two fingers
+        // against the thumb resist the part turning about the grip axis better than one); a level bar
+        // is also hooked, and a thin or small part pinched.
+        if bar {
             names.push("wrap");
         }
         names.push("tripod");
-        if elongated && (0.012..=0.045).contains(&cross) && g.axes[0].z.abs() < 0.5 {
+        if bar && g.axes[0].z.abs() < 0.5 {
             names.push("hook");
         }
         if cross < 0.03 || g.extents[0] < 0.04 {
@@ -389,9 +372,9 @@ impl DexterousGenerator {
         // The refinement moves the fingers and nudges the palm: there only they are checked against
         // the cloud (the forearm, camera and wrist barely move, and their shapes cover the most cells);
         // the whole hand is checked once at the end.
-        let shapes = self.hand.shapes(q);
+        let poses = self.hand.tcp_from_links(q);
         let moving = |link: usize| link == hand.palm_link || hand.finger_of_link(link).is_some();
-        for shape in shapes.iter().filter(|sh| whole_hand || moving(sh.link)) {
+        for shape in self.hand.shapes_at(&poses, |l| whole_hand || moving(l)) {
             let world_from_shape = world_from_tcp * shape.tcp_from_shape;
             let pose = to_pose(&world_from_shape);
             let aabb = shape.shape.compute_aabb(&pose);
@@ -416,7 +399,6 @@ impl DexterousGenerator {
         let mut distance = 0.0;
         let mut normals = Vector3::zeros();
         if with_contacts {
-            let poses = self.hand.tcp_from_links(q);
             for &f in &p.fingers {
                 let (pad, n) = self.hand.pad(f, &poses);
                 let pad = world_from_tcp * pad;
@@ -457,13 +439,7 @@ impl DexterousGenerator {
             )
             * grasp_from_tcp;
         let q = configure(p, &self.hand.hand, &x.closure);
-        let mut e = self.energy(p, &world_from_tcp, &q, seen, true, false);
-        let limits: f64 = x
-            .closure
-            .iter()
-            .map(|c| (c - c.clamp(0.0, 1.0)).powi(2))
-            .sum();
-        e.total += self.settings.w_joint_limits * limits;
+        let e = self.energy(p, &world_from_tcp, &q, seen, true, false);
         (e, world_from_tcp, q)
     }
 
@@ -532,11 +508,11 @@ impl GraspGenerator for DexterousGenerator {
         let geometry = part_geometry(&part);
         // Penetration is checked against the cloud thinned to one point per 5 mm voxel: the hand's
         // smallest shape (a 9 mm capsule) still meets every surface, at a fraction of the points.
-        let thinned = thin(cloud, 0.005);
+        let thinned = VoxelGrid::thin(cloud, 0.005);
         let seen = Observed {
             cloud: &thinned,
             cloud_grid: VoxelGrid::new(&thinned, 0.02),
-            part_grid: VoxelGrid::new(&part, 0.01),
+            part_grid,
             part,
             table_height: request.table_height,
         };
@@ -557,6 +533,26 @@ impl GraspGenerator for DexterousGenerator {
         });
         let centers: Vec<usize> = drawn.into_iter().take(s.centers).collect();
         let axis = geometry.axes[0];
+        let preshapes: Vec<usize> = self
+            .preshapes_for(&geometry)
+            .into_iter()
+            .take(s.preshapes)
+            .collect();
+        // The closure ↔ aperture relation of each pre-shape, for every job to look up.
+        let apertures: Vec<Vec<(f64, Iso, f64)>> = self
+            .hand
+            .hand
+            .preshapes
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                if preshapes.contains(&i) {
+                    self.aperture_table(p)
+                } else {
+                    Vec::new()
+                }
+            })
+            .collect();
         let mut jobs = Vec::new();
         for &c in &centers {
             // The cross-section of the part around the sampled point: its centre is where the grasp
@@ -608,7 +604,7 @@ impl GraspGenerator for DexterousGenerator {
                 // sides, so one of them is usually within reach.
                 // Twisted about the approach too: the grip then crosses a bar obliquely, but the arm
                 // reaches the hand from other directions.
-                for &pi in self.preshapes_for(&geometry).iter().take(s.preshapes) {
+                for &pi in &preshapes {
                     for side in [y, -y] {
                         for &twist in &s.twists {
                             let side = UnitQuaternion::from_scaled_axis(*a * twist) * side;
@@ -627,7 +623,11 @@ impl GraspGenerator for DexterousGenerator {
                     Iso::from_parts(center.coords.into(), rotation_from_zy(&a, &y));
                 // Start with the pads on the part's sides: the closure whose aperture is the part's
                 // width across the grip.
-                let (start_closure, tcp_from_grasp) = self.closure_for_width(p, width);
+                let (start_closure, tcp_from_grasp) = apertures[pi]
+                    .iter()
+                    .min_by(|a, b| (a.2 - width).abs().total_cmp(&(b.2 - width).abs()))
+                    .map(|&(s, frame, _)| (s, frame))
+                    .unwrap_or((0.5, Iso::identity()));
                 let grasp_from_tcp = tcp_from_grasp.inverse();
                 let (e, world_from_tcp, q) = self.refine(
                     p,
@@ -643,8 +643,6 @@ impl GraspGenerator for DexterousGenerator {
                 let whole = self.energy(p, &world_from_tcp, &q, &seen, false, true);
                 if whole.penetration > s.max_penetration
                     || whole.table > 0.0
-                    || e.penetration > s.max_penetration
-                    || e.table > 0.0
                     || e.thumbs_on_part == 0
                     || e.fingers_on_part == 0
                 {

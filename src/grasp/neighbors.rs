@@ -30,6 +30,17 @@ impl VoxelGrid {
         )
     }
 
+    /// One point per occupied voxel of side `cell`: the first in `points` order, so the result is
+    /// deterministic.
+    pub fn thin(points: &[Point3<f64>], cell: f64) -> Vec<Point3<f64>> {
+        let mut seen = std::collections::HashSet::new();
+        points
+            .iter()
+            .filter(|p| seen.insert(Self::key(p, cell)))
+            .copied()
+            .collect()
+    }
+
     /// Calls `f(i)` for every point within `radius` of `center`, in a deterministic order.
     pub fn for_each_within(
         &self,

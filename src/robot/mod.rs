@@ -475,18 +475,16 @@ pub struct GripperSpec {
     pub pad_collision: String,
 }
 
-/// A dexterous hand: its fingers (each a list of joints from knuckle to tip, the thumb among them),
-/// the joints held still (a wrist), and named pre-shapes. Every movable joint of the hand is servoed
-/// with the finger gains; the URDF's mimic joints (J1 following J2) are coupled in physics.
+/// A dexterous hand: its fingers (each a list of joints from knuckle to tip, the thumb among them)
+/// and named pre-shapes. The fingers' joints are servoed with the finger gains; any other joint of
+/// the hand (a wrist) is not a finger DOF, so it gets the arm's stiff servos and stays at the zero
+/// every hand command gives it. The URDF's mimic joints (J1 following J2) are coupled in physics.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DexterousSpec {
     /// Link whose frame is the palm (pre-shapes and grasps are expressed in it).
     pub palm: String,
     pub fingers: Vec<FingerSpec>,
-    /// Joints kept at zero throughout (the wrist: the arm orients the hand).
-    #[serde(default)]
-    pub fixed_joints: Vec<String>,
     /// Closing stops a finger once its servo pushes with this fraction of its effort limit.
     pub stop_effort_fraction: f64,
     /// How far past each pre-shape's `closed` the closing motion continues (a fraction of the
@@ -562,8 +560,6 @@ pub enum EndEffector {
 pub struct DexterousHand {
     pub palm_link: usize,
     pub fingers: Vec<Finger>,
-    /// DOFs held at zero (the wrist).
-    pub fixed_dofs: Vec<usize>,
     pub stop_effort_fraction: f64,
     pub close_overshoot: f64,
     pub preshapes: Vec<Preshape>,
@@ -594,10 +590,6 @@ pub struct Preshape {
 }
 
 impl DexterousHand {
-    pub fn preshape(&self, name: &str) -> Option<&Preshape> {
-        self.preshapes.iter().find(|p| p.name == name)
-    }
-
     /// Every link of the hand that belongs to a finger, with the finger's index.
     pub fn finger_of_link(&self, link: usize) -> Option<usize> {
         self.fingers.iter().position(|f| f.links.contains(&link))
@@ -907,11 +899,6 @@ fn resolve_hand(model: &RobotModel, spec: &DexterousSpec, path: &Path) -> Result
             "one or more thumbs (thumb = true) and one or more fingers",
         ));
     }
-    let fixed_dofs = spec
-        .fixed_joints
-        .iter()
-        .map(|n| joint("hand.fixed_joints".into(), n).map(|k| model.joints[k].dof.unwrap_or(0)))
-        .collect::<Result<Vec<_>>>()?;
     if !(spec.stop_effort_fraction > 0.0 && spec.stop_effort_fraction <= 1.0) {
         return Err(Error::invalid(
             path,
@@ -985,7 +972,6 @@ fn resolve_hand(model: &RobotModel, spec: &DexterousSpec, path: &Path) -> Result
     Ok(DexterousHand {
         palm_link,
         fingers,
-        fixed_dofs,
         stop_effort_fraction: spec.stop_effort_fraction,
         close_overshoot: spec.close_overshoot,
         preshapes,
