@@ -117,6 +117,11 @@ pub struct EpisodeSettings {
     pub motion: MotionSettings,
     /// Bounds of the per-episode physics invariants; crossing one scores the episode `sim_fault`.
     pub invariants: InvariantBounds,
+    /// The HTTP segmenter's address and limits (`segmenter = "remote"`).
+    pub remote_segmenter: crate::segment::remote::RemoteSettings,
+    /// The learned segmenters the run loaded (set by [`crate::scenario::Scenario::load`]).
+    #[serde(skip)]
+    pub models: crate::segment::SegmenterModels,
 }
 
 /// What the grasp generators know about the end effector.
@@ -1228,6 +1233,7 @@ fn perceive_and_plan(
     let t = Instant::now();
     let mask = Prompt::parse(&spec.prompt).and_then(|prompt| match spec.segmenter {
         SegmenterKind::Oracle => OracleSegmenter::new(object, &truth).segment(&cloud, &prompt),
+        kind => settings.models.get(kind)?.segment(&cloud, &prompt),
     });
     rec.segment_ms = ms(t);
     if let Some(tr) = &mut ex.trace {

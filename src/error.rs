@@ -47,6 +47,22 @@ pub enum Error {
     /// The prompt could not be understood by the segmenter.
     #[error("prompt {prompt:?}: {message}")]
     Prompt { prompt: String, message: String },
+    /// A segmenter's weights or model card could not be used.
+    #[error("{path}: {message}")]
+    Model { path: PathBuf, message: String },
+    /// The text encoder could not be installed, loaded or run.
+    #[error("text encoder {encoder}: {message}")]
+    TextEncoder { encoder: String, message: String },
+    /// A segmenter failed while running (tensor error, bad output).
+    #[error("segmenter {segmenter}: {message}")]
+    Segmenter { segmenter: String, message: String },
+    /// A remote segmenter could not be reached or answered badly; `fault` says how.
+    #[error("remote segmenter {url}: {}: {message}", fault.as_str())]
+    RemoteSegmenter {
+        url: String,
+        fault: crate::segment::remote::RemoteFault,
+        message: String,
+    },
     /// The physics engine produced non-finite state or refused the scene.
     #[error("physics: {message}")]
     Physics { message: String },

@@ -69,6 +69,20 @@ enum Command {
         #[arg(long, default_value = "scene.xml")]
         out: PathBuf,
     },
+    /// The native segmenter: render its data set, train it, evaluate it.
+    Segmenter {
+        #[command(subcommand)]
+        command: SegmenterCommand,
+    },
+    /// Serve the native segmenter over partgrasp's HTTP protocol (docs/segmenter-protocol.md).
+    ServeSegmenter {
+        /// Model directory.
+        #[arg(long, default_value = "models/unipart-small")]
+        model: PathBuf,
+        /// Address to listen on.
+        #[arg(long, default_value = "127.0.0.1:8765")]
+        listen: String,
+    },
     /// The object library: list, show (PNG colored by part), generate from the category generators.
     Objects {
         #[command(subcommand)]
@@ -172,6 +186,55 @@ enum ObjectsCommand {
     },
 }
 
+/// `partgrasp segmenter …`: the native UniPart-style model.
+#[derive(Subcommand)]
+enum SegmenterCommand {
+    /// Render the data engine's shards (train, held-out instances, held-out categories) into --data.
+    Data {
+        /// Training config (its `[data]` table).
+        #[arg(long, default_value = "models/unipart-small/train.toml")]
+        config: PathBuf,
+        #[arg(long, default_value = "data/unipart")]
+        data: PathBuf,
+        #[arg(long, default_value = "scenes/tabletop.toml")]
+        layout: PathBuf,
+    },
+    /// Train (rendering the data first if --data lacks it) and write the model directory to --out.
+    /// Resumes from <out>/checkpoint when one is there.
+    Train {
+        #[arg(long, default_value = "models/unipart-small/train.toml")]
+        config: PathBuf,
+        #[arg(long, default_value = "data/unipart")]
+        data: PathBuf,
+        #[arg(long, default_value = "models/unipart-small")]
+        out: PathBuf,
+        #[arg(long, default_value = "scenes/tabletop.toml")]
+        layout: PathBuf,
+        /// Scenario files whose prompts are embedded into the model (offline runs).
+        #[arg(long, default_values = ["scenarios/grasp20.toml", "scenarios/grasp20-quick.toml", "scenarios/smoke.toml", "scenarios/shadow-quick.toml"])]
+        scenarios: Vec<PathBuf>,
+        /// Threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// The paper's metric (mean IoU per cloud over its parts, averaged) on the held-out splits, for the
+    /// model, the oracle and the whole-object baseline; prints Markdown (or JSON).
+    Eval {
+        /// Model directory.
+        #[arg(long, default_value = "models/unipart-small")]
+        model: PathBuf,
+        #[arg(long, default_value = "data/unipart")]
+        data: PathBuf,
+        /// Training config (to render the data if --data lacks it).
+        #[arg(long, default_value = "models/unipart-small/train.toml")]
+        config: PathBuf,
+        #[arg(long, default_value = "scenes/tabletop.toml")]
+        layout: PathBuf,
+        #[arg(long)]
+        json: bool,
+    },
+}
+
 #[derive(clap::Args)]
 struct RunArgs {
     /// Scenario TOML (e.g. scenarios/smoke.toml); not needed with --resume.
@@ -179,7 +242,7 @@ struct RunArgs {
     scenario: Option<PathBuf>,
     /// Continue an interrupted run in this directory: its manifest names the scenario (whose hash must
     /// still match) and the options it ran with; finished episodes are kept, the rest are run.
-    #[arg(long, conflicts_with_all = ["out", "only", "sensor", "captures", "engine", "record"])]
+    #[arg(long, conflicts_with_all = ["out", "only", "sensor", "segmenter", "captures", "engine", "record"])]
     resume: Option<PathBuf>,
     /// Parent folder of run directories.
     #[arg(long, default_value = "runs")]
@@ -196,6 +259,10 @@ struct RunArgs {
     /// Depth model instead of the scenario's (an ablation without editing the file).
     #[arg(long, value_enum)]
     sensor: Option<SensorArg>,
+    /// Segmenter instead of the scenario's: `native` (the shipped model), `oracle` (ground truth) or
+    /// `remote` (the HTTP server in the scenario's `[settings.remote_segmenter]`).
+    #[arg(long, value_enum)]
+    segmenter: Option<SegmenterArg>,
     /// Also write every episode's capture to <run dir>/captures/<episode id>/.
     #[arg(long)]
     captures: bool,
@@ -263,6 +330,23 @@ fn record_target(dir: &Path, record: Option<RecordArg>) -> Result<Option<RecordT
             dir: dir.join("recordings"),
         }),
     })
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum SegmenterArg {
+    Native,
+    Oracle,
+    Remote,
+}
+
+impl From<SegmenterArg> for partgrasp::segment::SegmenterKind {
+    fn from(s: SegmenterArg) -> Self {
+        match s {
+            SegmenterArg::Native => Self::Native,
+            SegmenterArg::Oracle => Self::Oracle,
+            SegmenterArg::Remote => Self::Remote,
+        }
+    }
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -456,6 +540,7 @@ fn apply_engine(scenario: &mut Scenario, engine: RunEngineArg) -> Result<()> {
 struct RunOptions {
     only: Option<String>,
     sensor: Option<SensorArg>,
+    segmenter: Option<SegmenterArg>,
     engine: Option<RunEngineArg>,
     captures: bool,
     record: Option<RecordArg>,
@@ -476,6 +561,11 @@ fn scenario_from_manifest(dir: &Path) -> Result<(Scenario, RunOptions)> {
             .map(|s| <SensorArg as clap::ValueEnum>::from_str(s, false))
             .transpose()
             .map_err(|e| anyhow::anyhow!("{}: options.sensor: {e}", path.display()))?,
+        segmenter: m["options"]["segmenter"]
+            .as_str()
+            .map(|s| <SegmenterArg as clap::ValueEnum>::from_str(s, false))
+            .transpose()
+            .map_err(|e| anyhow::anyhow!("{}: options.segmenter: {e}", path.display()))?,
         engine: m["options"]["engine"]
             .as_str()
             .map(|s| <RunEngineArg as clap::ValueEnum>::from_str(s, false))
@@ -498,8 +588,12 @@ fn scenario_from_manifest(dir: &Path) -> Result<(Scenario, RunOptions)> {
         Some(abs) if !given.exists() => PathBuf::from(abs),
         _ => given,
     };
-    let scenario = Scenario::load(&scenario_path)
+    let mut scenario = Scenario::load(&scenario_path)
         .with_context(|| format!("loading scenario {}", scenario_path.display()))?;
+    // Before the hashes: the segmenter's model files are inputs too.
+    if let Some(segmenter) = options.segmenter {
+        scenario.set_segmenter(segmenter.into())?;
+    }
     let now = format!("{:016x}", scenario.file_hash);
     if m["scenario_hash"].as_str() != Some(now.as_str()) {
         anyhow::bail!(
@@ -835,6 +929,7 @@ fn run(args: RunArgs) -> Result<()> {
         threads,
         mut only,
         mut sensor,
+        mut segmenter,
         mut captures,
         mut engine,
         mut record,
@@ -851,9 +946,10 @@ fn run(args: RunArgs) -> Result<()> {
     let mut scenario = match &resume {
         Some(dir) => {
             let (scenario, options) = scenario_from_manifest(dir)?;
-            (only, sensor, engine, captures, record) = (
+            (only, sensor, segmenter, engine, captures, record) = (
                 options.only,
                 options.sensor,
+                options.segmenter,
                 options.engine,
                 options.captures,
                 options.record,
@@ -867,6 +963,9 @@ fn run(args: RunArgs) -> Result<()> {
     };
     if let Some(sensor) = sensor {
         scenario.set_sensor(sensor.into());
+    }
+    if let Some(segmenter) = segmenter {
+        scenario.set_segmenter(segmenter.into())?;
     }
     if let Some(engine) = engine {
         apply_engine(&mut scenario, engine)?;
@@ -890,6 +989,7 @@ fn run(args: RunArgs) -> Result<()> {
         let options = serde_json::json!({
             "only": only,
             "sensor": sensor.and_then(|s| clap::ValueEnum::to_possible_value(&s).map(|v| v.get_name().to_string())),
+            "segmenter": segmenter.and_then(|s| clap::ValueEnum::to_possible_value(&s).map(|v| v.get_name().to_string())),
             "engine": engine.and_then(|e| clap::ValueEnum::to_possible_value(&e).map(|v| v.get_name().to_string())),
             "captures": captures,
             "record": scenario.record.as_ref().map_or(RecordMode::None, |t| t.mode),
@@ -952,11 +1052,112 @@ fn run(args: RunArgs) -> Result<()> {
     Ok(())
 }
 
+/// `partgrasp serve-segmenter`: the native model behind the HTTP protocol, one request at a time.
+fn serve_segmenter(model: &Path, listen: &str) -> Result<()> {
+    let seg = partgrasp::segment::unipart::NativeSegmenter::load(model)?;
+    let server = tiny_http::Server::http(listen)
+        .map_err(|e| anyhow::anyhow!("cannot listen on {listen}: {e}"))?;
+    eprintln!("serving {} on http://{listen}/v1/segment", model.display());
+    for mut request in server.incoming_requests() {
+        let (method, url) = (
+            request.method().as_str().to_string(),
+            request.url().to_string(),
+        );
+        let (status, body) =
+            partgrasp::segment::remote::serve_one(&seg, &method, &url, request.as_reader());
+        let header = tiny_http::Header::from_bytes("content-type", "application/json")
+            .map_err(|_| anyhow::anyhow!("bad header"))?;
+        let response = tiny_http::Response::from_string(body)
+            .with_status_code(status)
+            .with_header(header);
+        if let Err(e) = request.respond(response) {
+            eprintln!("serve-segmenter: client went away: {e}");
+        }
+    }
+    Ok(())
+}
+
+/// `partgrasp segmenter data | train | eval`.
+fn segmenter(command: SegmenterCommand) -> Result<()> {
+    use partgrasp::segment::{data, eval, train, unipart::NativeSegmenter};
+    match command {
+        SegmenterCommand::Data {
+            config,
+            data,
+            layout,
+        } => {
+            let cfg = train::TrainConfig::load(&config)?;
+            train::ensure_data(&cfg.data, &Layout::load(&layout)?, &data)?;
+            println!("data in {}", data.display());
+        }
+        SegmenterCommand::Train {
+            config,
+            data,
+            out,
+            layout,
+            scenarios,
+            threads,
+        } => {
+            if let Some(n) = threads {
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(n)
+                    .build_global()
+                    .context("setting the thread count")?;
+            }
+            let cfg = train::TrainConfig::load(&config)?;
+            train::ensure_data(&cfg.data, &Layout::load(&layout)?, &data)?;
+            let mut prompts = Vec::new();
+            for path in &scenarios {
+                let s = Scenario::load_without_models(path)
+                    .with_context(|| format!("loading {}", path.display()))?;
+                prompts.extend(s.specs.iter().map(|e| e.prompt.clone()));
+            }
+            let embeddings = partgrasp::segment::text::PromptEmbeddings::minilm();
+            let report = train::train(&cfg, &data, &out, &embeddings, &prompts, true)?;
+            println!("{}", serde_json::to_string_pretty(&report)?);
+        }
+        SegmenterCommand::Eval {
+            model,
+            data: data_dir,
+            config,
+            layout,
+            json,
+        } => {
+            let cfg = train::TrainConfig::load(&config)?;
+            train::ensure_data(&cfg.data, &Layout::load(&layout)?, &data_dir)?;
+            let seg = NativeSegmenter::load(&model)?;
+            let min = cfg.train.min_part_points;
+            let mut rows = Vec::new();
+            for split in [
+                data::Split::HeldOutInstances,
+                data::Split::HeldOutCategories,
+            ] {
+                let samples = data::read_split(&data_dir, split)?;
+                for method in [
+                    eval::Method::Native(&seg),
+                    eval::Method::WholeObject,
+                    eval::Method::Oracle,
+                ] {
+                    rows.extend(eval::evaluate(&method, split, &samples, min)?);
+                }
+            }
+            if json {
+                println!("{}", serde_json::to_string_pretty(&rows)?);
+            } else {
+                print!("{}", eval::markdown(&rows));
+            }
+        }
+    }
+    Ok(())
+}
+
 fn main() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
         Command::Run(args) => run(*args),
         Command::Objects { command } => objects(command),
+        Command::Segmenter { command } => segmenter(command),
+        Command::ServeSegmenter { model, listen } => serve_segmenter(&model, &listen),
         Command::ValidateSensor { seed, json } => validate_sensor(seed, json),
         Command::Report { run } => report_run(&run),
         Command::Replay {

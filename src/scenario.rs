@@ -133,6 +133,12 @@ pub fn derive_seed(parts: &[&str]) -> u64 {
 
 impl Scenario {
     pub fn load(path: &Path) -> Result<Self> {
+        let mut scenario = Self::load_inner(path)?;
+        scenario.load_models()?;
+        Ok(scenario)
+    }
+
+    fn load_inner(path: &Path) -> Result<Self> {
         let text = crate::error::read_text(path)?;
         let file: ScenarioFile = toml::from_str(&text).map_err(|e| Error::Toml {
             path: path.to_path_buf(),
@@ -308,6 +314,51 @@ impl Scenario {
         })
     }
 
+    /// As [`load`](Self::load), without loading any segmenter model (for reading its episodes' prompts).
+    pub fn load_without_models(path: &Path) -> Result<Self> {
+        Self::load_inner(path)
+    }
+
+    /// Loads the learned segmenters the episodes ask for (once; shared by every episode).
+    fn load_models(&mut self) -> Result<()> {
+        let wants_native = self
+            .specs
+            .iter()
+            .any(|s| s.segmenter == SegmenterKind::Native);
+        if wants_native && self.settings.models.native.is_none() {
+            let seg = crate::segment::unipart::NativeSegmenter::load(
+                &crate::segment::unipart::default_model_dir(),
+            )?;
+            self.settings.models.native = Some(std::sync::Arc::new(seg));
+        }
+        let wants_remote = self
+            .specs
+            .iter()
+            .any(|s| s.segmenter == SegmenterKind::Remote);
+        if wants_remote && self.settings.models.remote.is_none() {
+            self.settings
+                .remote_segmenter
+                .validate()
+                .map_err(|(f, e)| {
+                    Error::invalid(&self.path, format!("settings.remote_segmenter.{f}"), e)
+                })?;
+            self.settings.models.remote = Some(std::sync::Arc::new(
+                crate::segment::remote::RemoteSegmenter::new(
+                    self.settings.remote_segmenter.clone(),
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Runs every episode with segmenter `segmenter` instead of the file's (`--segmenter`).
+    pub fn set_segmenter(&mut self, segmenter: SegmenterKind) -> Result<()> {
+        for spec in &mut self.specs {
+            spec.segmenter = segmenter;
+        }
+        self.load_models()
+    }
+
     /// xxh3 of every input file the episodes depend on: the scenario, the layout, each object file and
     /// every file in each robot's folder (URDF, robot.toml). A run's manifest records them, so a replay can
     /// tell when an input changed.
@@ -330,6 +381,15 @@ impl Scenario {
                 .collect();
             in_dir.sort();
             files.extend(in_dir);
+        }
+        // A learned segmenter's outputs depend on its weights, config and stored prompt embeddings.
+        if let Some(native) = &self.settings.models.native {
+            for f in ["config.toml", "weights.safetensors", "prompts.safetensors"] {
+                let p = native.dir().join(f);
+                if p.is_file() {
+                    files.push(p);
+                }
+            }
         }
         files
             .into_iter()

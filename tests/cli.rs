@@ -370,3 +370,54 @@ fn replay_reproduces_an_episode_and_refuses_changed_inputs() {
         "{err}"
     );
 }
+
+#[test]
+fn segmenter_flag_runs_the_native_model_and_the_manifest_pins_its_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let status = partgrasp()
+        .args([
+            "run",
+            "scenarios/smoke.toml",
+            "--quiet",
+            "--segmenter",
+            "native",
+            "--only",
+            "mug-handle-franka_panda-part_of_object-p0",
+            "--out",
+        ])
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(manifest["options"]["segmenter"], "native");
+    let hashed: Vec<&String> = manifest["asset_hashes"]
+        .as_object()
+        .unwrap()
+        .keys()
+        .collect();
+    assert!(
+        hashed
+            .iter()
+            .any(|f| f.ends_with("unipart-small/weights.safetensors")),
+        "{hashed:?}"
+    );
+    let line = std::fs::read_to_string(out.join("episodes.jsonl")).unwrap();
+    let record: serde_json::Value = serde_json::from_str(line.lines().next().unwrap()).unwrap();
+    assert_eq!(record["segmenter"], "native");
+    assert!(record["seg_iou"].as_f64().is_some(), "{record}");
+    // The same episode replays bit for bit from the manifest, with the native model.
+    let replay = partgrasp()
+        .args(["replay"])
+        .arg(&out)
+        .arg("mug-handle-franka_panda-part_of_object-p0")
+        .output()
+        .unwrap();
+    assert!(
+        replay.status.success(),
+        "{}",
+        String::from_utf8_lossy(&replay.stderr)
+    );
+}

@@ -462,7 +462,9 @@ fn corrupt_mesh_is_an_error_naming_the_mesh() {
 #[ignore]
 fn grasp20_with_the_oracle_reaches_80_percent() {
     let dir = tempfile::tempdir().unwrap();
-    let s = Scenario::load(&common::root().join("scenarios/grasp20.toml")).unwrap();
+    let mut s = Scenario::load(&common::root().join("scenarios/grasp20.toml")).unwrap();
+    s.set_segmenter(partgrasp::segment::SegmenterKind::Oracle)
+        .unwrap();
     let records = s.run(&dir.path().join("episodes.jsonl"), |_| {}).unwrap();
     let report = partgrasp::report::Report::new(&records);
     eprintln!("{}", report.table());
@@ -486,6 +488,31 @@ fn grasp20_quick_grasps_most_objects() {
         .collect();
     assert_eq!(records.len(), 20);
     assert!(ok >= 15, "{ok}/20; failed: {}", failed.join(", "));
+}
+
+/// CI-sized, with the shipped native segmenter in the loop: every episode runs to a verdict (no segmenter
+/// fault), the masks overlap the true parts, and the grasps still mostly land.
+#[test]
+fn grasp20_quick_with_the_native_segmenter_runs_end_to_end() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut s = Scenario::load(&common::root().join("scenarios/grasp20-quick.toml")).unwrap();
+    s.set_segmenter(partgrasp::segment::SegmenterKind::Native)
+        .unwrap();
+    let records = s.run(&dir.path().join("episodes.jsonl"), |_| {}).unwrap();
+    assert_eq!(records.len(), 20);
+    let report = partgrasp::report::Report::new(&records);
+    eprintln!("{}", report.table());
+    assert!(records.iter().all(|r| r.segmenter == "native"));
+    assert!(
+        records
+            .iter()
+            .all(|r| r.failure != Some(partgrasp::score::FailureReason::SegmenterFault)),
+        "a segmenter fault"
+    );
+    let iou = report.mean_seg_iou.unwrap_or(0.0);
+    assert!(iou >= 0.7, "mean seg IoU {iou:.3}");
+    let ok = records.iter().filter(|r| r.success).count();
+    assert!(ok >= 14, "{ok}/20 with the native segmenter");
 }
 
 #[test]

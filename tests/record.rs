@@ -42,6 +42,8 @@ fn run(dir: &std::path::Path, only: &str, record: &str) -> std::path::PathBuf {
         .args([
             "run",
             "scenarios/grasp20.toml",
+            "--segmenter",
+            "oracle",
             "--quiet",
             "--only",
             only,

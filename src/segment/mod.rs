@@ -4,6 +4,14 @@
 //! The [`OracleSegmenter`] is the one backend that reads ground truth; it is built per episode from the
 //! episode's [`GroundTruth`], so no other segmenter can reach it.
 
+pub mod data;
+pub mod eval;
+pub mod remote;
+pub mod tensor_file;
+pub mod text;
+pub mod train;
+pub mod unipart;
+
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
@@ -128,15 +136,92 @@ pub trait PartSegmenter: Send + Sync {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum SegmenterKind {
-    #[default]
+    /// Ground truth: the points whose camera rays hit the named part.
     Oracle,
+    /// The shipped UniPart-style model (`models/unipart-small`), see [`unipart`]; the default.
+    #[default]
+    Native,
+    /// A model behind the HTTP protocol (`[settings.remote_segmenter]`), see [`remote`].
+    Remote,
 }
 
 impl SegmenterKind {
     pub fn name(&self) -> &'static str {
         match self {
             SegmenterKind::Oracle => "oracle",
+            SegmenterKind::Native => "native",
+            SegmenterKind::Remote => "remote",
         }
+    }
+}
+
+/// Segmenter models loaded once per run and shared by its episodes (the oracle needs none).
+#[derive(Clone, Default)]
+pub struct SegmenterModels {
+    pub native: Option<std::sync::Arc<unipart::NativeSegmenter>>,
+    pub remote: Option<std::sync::Arc<remote::RemoteSegmenter>>,
+}
+
+impl SegmenterModels {
+    /// The loaded backend for `kind`; the oracle is built per episode from ground truth, so it is not
+    /// here.
+    pub fn get(&self, kind: SegmenterKind) -> Result<&dyn PartSegmenter> {
+        match kind {
+            SegmenterKind::Native => self
+                .native
+                .as_deref()
+                .map(|s| s as &dyn PartSegmenter)
+                .ok_or_else(|| Error::Segmenter {
+                    segmenter: "native".into(),
+                    message: "no model loaded (load the scenario through Scenario::load, or set \
+                              settings.models.native)"
+                        .into(),
+                }),
+            SegmenterKind::Remote => self
+                .remote
+                .as_deref()
+                .map(|s| s as &dyn PartSegmenter)
+                .ok_or_else(|| Error::Segmenter {
+                    segmenter: "remote".into(),
+                    message: "no client configured".into(),
+                }),
+            SegmenterKind::Oracle => Err(Error::Segmenter {
+                segmenter: "oracle".into(),
+                message: "the oracle is built per episode from its ground truth".into(),
+            }),
+        }
+    }
+}
+
+impl std::fmt::Debug for SegmenterModels {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SegmenterModels")
+            .field(
+                "native",
+                &self.native.as_ref().map(|s| s.dir().to_path_buf()),
+            )
+            .field(
+                "remote",
+                &self.remote.as_ref().map(|s| s.settings().url.clone()),
+            )
+            .finish()
+    }
+}
+
+/// Two runs' models are equal when they are the same loaded models.
+impl PartialEq for SegmenterModels {
+    fn eq(&self, other: &Self) -> bool {
+        let native = match (&self.native, &other.native) {
+            (None, None) => true,
+            (Some(a), Some(b)) => std::sync::Arc::ptr_eq(a, b),
+            _ => false,
+        };
+        let remote = match (&self.remote, &other.remote) {
+            (None, None) => true,
+            (Some(a), Some(b)) => std::sync::Arc::ptr_eq(a, b),
+            _ => false,
+        };
+        native && remote
     }
 }
 

@@ -1,0 +1,225 @@
+//! Remote segmenters: the Rust client against the Python reference server (`scripts/segmenter_server.py`,
+//! needs python3 + numpy: `#[ignore]`d, run by `.ci/run`), and, without Python, a server that is down
+//! and the episodes that meet it.
+
+mod common;
+
+use std::io::{BufRead, BufReader};
+use std::process::{Child, Command, Stdio};
+
+use nalgebra::Point3;
+use partgrasp::error::Error;
+use partgrasp::scenario::Scenario;
+use partgrasp::score::FailureReason;
+use partgrasp::segment::remote::{RemoteFault, RemoteSegmenter, RemoteSettings};
+use partgrasp::segment::{PartSegmenter, Prompt};
+use partgrasp::sensor::PointCloud;
+
+/// The reference server with its example `predict`, on a free port; killed on drop.
+struct Server {
+    child: Child,
+    url: String,
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn server(extra: &[&str]) -> Server {
+    let mut child = Command::new("python3")
+        .arg(common::root().join("scripts/segmenter_server.py"))
+        .args(["--example", "--port", "0"])
+        .args(extra)
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("python3 runs");
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().expect("stdout"))
+        .read_line(&mut line)
+        .expect("the server prints its address");
+    let url = line
+        .trim()
+        .strip_prefix("listening on ")
+        .unwrap_or_else(|| panic!("unexpected first line {line:?} (is numpy installed?)"))
+        .to_string();
+    Server { child, url }
+}
+
+fn settings(url: &str) -> RemoteSettings {
+    RemoteSettings {
+        url: url.to_string(),
+        timeout_s: 5.0,
+        retries: 1,
+        backoff_s: 0.05,
+        threshold: 0.5,
+    }
+}
+
+fn cloud() -> PointCloud {
+    PointCloud {
+        points: (0..50)
+            .map(|i| Point3::new(0.5 + i as f64 * 1e-3, 0.0, 0.76 + (i % 10) as f64 * 0.01))
+            .collect(),
+    }
+}
+
+fn fault(e: Error) -> RemoteFault {
+    match e {
+        Error::RemoteSegmenter { fault, .. } => fault,
+        other => panic!("not a remote segmenter error: {other}"),
+    }
+}
+
+#[test]
+#[ignore = "needs python3 with numpy (.ci/run installs it)"]
+fn conformance_rust_client_against_the_python_reference_server() {
+    let s = server(&[]);
+    let seg = RemoteSegmenter::new(settings(&s.url));
+    let c = cloud();
+    let scores = seg
+        .scores(&c, &["handle of a mug", "body"])
+        .expect("the example server answers");
+    assert_eq!(scores.len(), 2);
+    // The example predict: 1 above the cloud's median height, else 0.
+    let mut z: Vec<f64> = c.points.iter().map(|p| p.z).collect();
+    z.sort_by(f64::total_cmp);
+    let median = (z[24] + z[25]) / 2.0;
+    for (p, s) in c.points.iter().zip(&scores[0]) {
+        assert_eq!(
+            *s,
+            if (p.z as f32) > median as f32 {
+                1.0
+            } else {
+                0.0
+            },
+            "at z = {}",
+            p.z
+        );
+    }
+    let mask = seg
+        .segment(&c, &Prompt::parse("handle of a mug").unwrap())
+        .unwrap();
+    assert_eq!(mask.mask.len(), 50);
+    assert_eq!(mask.count(), scores[0].iter().filter(|&&s| s > 0.5).count());
+    // An empty cloud is a valid request.
+    assert_eq!(
+        seg.scores(&PointCloud::default(), &["handle"]).unwrap(),
+        vec![Vec::<f64>::new()]
+    );
+}
+
+#[test]
+#[ignore = "needs python3 with numpy (.ci/run installs it)"]
+fn a_slow_or_garbage_answer_is_a_classified_error() {
+    let cases: [(&[&str], RemoteFault); 5] = [
+        (
+            &["--misbehave", "wrong-count"],
+            RemoteFault::WrongPointCount,
+        ),
+        (&["--misbehave", "out-of-range"], RemoteFault::InvalidScores),
+        (&["--misbehave", "nan"], RemoteFault::MalformedResponse),
+        (&["--misbehave", "not-json"], RemoteFault::MalformedResponse),
+        (&["--misbehave", "error"], RemoteFault::HttpStatus),
+    ];
+    for (args, want) in cases {
+        let s = server(args);
+        let e = RemoteSegmenter::new(settings(&s.url))
+            .scores(&cloud(), &["handle"])
+            .unwrap_err();
+        assert_eq!(fault(e), want, "{args:?}");
+    }
+    let s = server(&["--delay", "3"]);
+    let mut slow = settings(&s.url);
+    slow.timeout_s = 0.5;
+    slow.retries = 0;
+    let t = std::time::Instant::now();
+    let e = RemoteSegmenter::new(slow)
+        .scores(&cloud(), &["handle"])
+        .unwrap_err();
+    assert_eq!(fault(e), RemoteFault::Timeout);
+    assert!(t.elapsed().as_secs_f64() < 2.5, "the timeout held");
+}
+
+/// A port nothing listens on.
+fn dead_url() -> String {
+    let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = l.local_addr().unwrap().port();
+    drop(l);
+    format!("http://127.0.0.1:{port}")
+}
+
+#[test]
+fn a_server_that_is_down_is_connection_refused_after_the_retries() {
+    let mut s = settings(&dead_url());
+    s.retries = 2;
+    let t = std::time::Instant::now();
+    let e = RemoteSegmenter::new(s)
+        .scores(&cloud(), &["handle"])
+        .unwrap_err();
+    let text = e.to_string();
+    assert_eq!(fault(e), RemoteFault::ConnectionRefused);
+    assert!(text.contains("after 3 attempt(s)"), "{text}");
+    // Back-off 0.05 s then 0.1 s.
+    assert!(t.elapsed().as_secs_f64() >= 0.15);
+}
+
+#[test]
+fn episodes_meeting_a_dead_server_are_segmenter_faults_and_the_run_goes_on() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = common::root();
+    let scenario = common::write(
+        dir.path(),
+        "remote.toml",
+        &format!(
+            "name = \"remote\"\nseed = 3\nlayout = \"{root}/scenes/tabletop.toml\"\n\
+             objects_dir = \"{root}/scenes/objects\"\nrobots_dir = \"{root}/robots\"\n\
+             robots = [\"franka_panda\"]\nsegmenter = \"remote\"\nplacements = 1\n\
+             prompt_forms = [\"{{part}}\"]\n\
+             [[objects]]\nname = \"mug\"\npart = \"handle\"\n\
+             [[objects]]\nname = \"hammer\"\npart = \"handle\"\n\
+             [settings.remote_segmenter]\nurl = \"{url}\"\nretries = 0\ntimeout_s = 2.0\n",
+            root = root.display(),
+            url = dead_url()
+        ),
+    );
+    let s = Scenario::load(&scenario).unwrap();
+    let records = s.run(&dir.path().join("episodes.jsonl"), |_| {}).unwrap();
+    assert_eq!(records.len(), 2, "every episode ran and was recorded");
+    for r in &records {
+        assert_eq!(
+            r.failure,
+            Some(FailureReason::SegmenterFault),
+            "{}",
+            r.episode_id
+        );
+        let detail = r.failure_detail.as_deref().unwrap_or_default();
+        assert!(detail.contains("connection_refused"), "{detail}");
+        assert!(r.cloud_points > 0, "perception ran before the segmenter");
+    }
+}
+
+#[test]
+fn a_remote_url_that_is_not_http_names_the_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = common::root();
+    let scenario = common::write(
+        dir.path(),
+        "remote.toml",
+        &format!(
+            "name = \"remote\"\nseed = 3\nlayout = \"{root}/scenes/tabletop.toml\"\n\
+             objects_dir = \"{root}/scenes/objects\"\nrobots_dir = \"{root}/robots\"\n\
+             robots = [\"franka_panda\"]\nsegmenter = \"remote\"\nplacements = 1\n\
+             [[objects]]\nname = \"mug\"\npart = \"handle\"\n\
+             [settings.remote_segmenter]\nurl = \"localhost:8765\"\n",
+            root = root.display(),
+        ),
+    );
+    let e = Scenario::load(&scenario)
+        .err()
+        .map(|e| e.to_string())
+        .unwrap_or_default();
+    assert!(e.contains("settings.remote_segmenter.url"), "{e}");
+}
