@@ -166,24 +166,34 @@ fn a_server_that_is_down_is_connection_refused_after_the_retries() {
     assert!(t.elapsed().as_secs_f64() >= 0.15);
 }
 
-#[test]
-fn episodes_meeting_a_dead_server_are_segmenter_faults_and_the_run_goes_on() {
-    let dir = tempfile::tempdir().unwrap();
+/// A one-robot scenario with `segmenter = "remote"`: `objects` and `remote` (the
+/// `[settings.remote_segmenter]` body) are TOML lines.
+fn remote_scenario(dir: &std::path::Path, objects: &[&str], remote: &str) -> std::path::PathBuf {
     let root = common::root();
-    let scenario = common::write(
-        dir.path(),
+    let objects: String = objects
+        .iter()
+        .map(|o| format!("[[objects]]\nname = \"{o}\"\npart = \"handle\"\n"))
+        .collect();
+    common::write(
+        dir,
         "remote.toml",
         &format!(
             "name = \"remote\"\nseed = 3\nlayout = \"{root}/scenes/tabletop.toml\"\n\
              objects_dir = \"{root}/scenes/objects\"\nrobots_dir = \"{root}/robots\"\n\
              robots = [\"franka_panda\"]\nsegmenter = \"remote\"\nplacements = 1\n\
-             prompt_forms = [\"{{part}}\"]\n\
-             [[objects]]\nname = \"mug\"\npart = \"handle\"\n\
-             [[objects]]\nname = \"hammer\"\npart = \"handle\"\n\
-             [settings.remote_segmenter]\nurl = \"{url}\"\nretries = 0\ntimeout_s = 2.0\n",
+             prompt_forms = [\"{{part}}\"]\n{objects}[settings.remote_segmenter]\n{remote}",
             root = root.display(),
-            url = dead_url()
         ),
+    )
+}
+
+#[test]
+fn episodes_meeting_a_dead_server_are_segmenter_faults_and_the_run_goes_on() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = remote_scenario(
+        dir.path(),
+        &["mug", "hammer"],
+        &format!("url = \"{}\"\nretries = 0\ntimeout_s = 2.0\n", dead_url()),
     );
     let s = Scenario::load(&scenario).unwrap();
     let records = s.run(&dir.path().join("episodes.jsonl"), |_| {}).unwrap();
@@ -204,19 +214,7 @@ fn episodes_meeting_a_dead_server_are_segmenter_faults_and_the_run_goes_on() {
 #[test]
 fn a_remote_url_that_is_not_http_names_the_field() {
     let dir = tempfile::tempdir().unwrap();
-    let root = common::root();
-    let scenario = common::write(
-        dir.path(),
-        "remote.toml",
-        &format!(
-            "name = \"remote\"\nseed = 3\nlayout = \"{root}/scenes/tabletop.toml\"\n\
-             objects_dir = \"{root}/scenes/objects\"\nrobots_dir = \"{root}/robots\"\n\
-             robots = [\"franka_panda\"]\nsegmenter = \"remote\"\nplacements = 1\n\
-             [[objects]]\nname = \"mug\"\npart = \"handle\"\n\
-             [settings.remote_segmenter]\nurl = \"localhost:8765\"\n",
-            root = root.display(),
-        ),
-    );
+    let scenario = remote_scenario(dir.path(), &["mug"], "url = \"localhost:8765\"\n");
     let e = Scenario::load(&scenario)
         .err()
         .map(|e| e.to_string())

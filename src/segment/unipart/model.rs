@@ -387,6 +387,18 @@ mod tests {
     use super::*;
     use candle_nn::VarMap;
 
+    /// The largest |value| of a tensor.
+    fn max_abs(t: &Tensor) -> f32 {
+        t.abs()
+            .unwrap()
+            .flatten_all()
+            .unwrap()
+            .max(0)
+            .unwrap()
+            .to_scalar::<f32>()
+            .unwrap()
+    }
+
     fn tiny() -> ModelConfig {
         ModelConfig {
             points: 64,
@@ -450,19 +462,7 @@ mod tests {
         // is one vector, W0·(t1 − t2), identical for every token (additive fusion, nothing else).
         let d0 = (&a.injected[0] - &b.injected[0]).unwrap();
         let first = d0.narrow(1, 0, 1).unwrap();
-        let spread = d0
-            .broadcast_sub(&first)
-            .unwrap()
-            .abs()
-            .unwrap()
-            .max_keepdim(1)
-            .unwrap()
-            .flatten_all()
-            .unwrap()
-            .max(0)
-            .unwrap()
-            .to_scalar::<f32>()
-            .unwrap();
+        let spread = max_abs(&d0.broadcast_sub(&first).unwrap());
         assert!(
             spread < 1e-5,
             "text injection differs across tokens by {spread}"
@@ -506,14 +506,7 @@ mod tests {
             )
             .unwrap();
         assert_eq!(both.dims(), &[2, 120]);
-        let err = (both.get(1).unwrap() - single.get(0).unwrap())
-            .unwrap()
-            .abs()
-            .unwrap()
-            .max(0)
-            .unwrap()
-            .to_scalar::<f32>()
-            .unwrap();
+        let err = max_abs(&(both.get(1).unwrap() - single.get(0).unwrap()).unwrap());
         assert!(
             err < 1e-5,
             "batched cloud differs from the same cloud alone by {err}"
