@@ -8,6 +8,9 @@
 //!   of the shipped scenarios' prompts, so runs work offline; any other prompt goes through the text
 //!   encoder (installed on first need, see [`crate::segment::text`]).
 //!
+//! Everything runs on candle's CPU device: no `cuda` feature is wired yet (it needs a CUDA toolkit to
+//! build against, and has not been built or tested here).
+//!
 //! Input normalization: the cloud (world frame, metres) is centred on its centroid and scaled so its
 //! farthest point is at radius 1; orientation is kept (z up), since the training clouds are upright.
 
