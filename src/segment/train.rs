@@ -19,7 +19,7 @@ use serde::{Deserialize, Serialize};
 use super::data::{self, DataConfig, Sample, Split};
 use super::text::{write_embeddings, PromptEmbeddings};
 use super::unipart::geometry::P3;
-use super::unipart::{model, prepare, Batch, ModelConfig, ModelFile, UniPartNet};
+use super::unipart::{model, model_err, prepare, Batch, ModelConfig, ModelFile, UniPartNet};
 use crate::error::{Error, Result};
 
 /// Optimizer and schedule (`[train]` of a training config).
@@ -569,13 +569,6 @@ pub fn train(
         seconds: started.elapsed().as_secs_f64(),
         model_dir: out_dir.to_path_buf(),
     })
-}
-
-fn model_err(path: &Path, e: impl std::fmt::Display) -> Error {
-    Error::Model {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    }
 }
 
 #[cfg(test)]

@@ -65,7 +65,8 @@ pub struct NativeSegmenter {
     dir: PathBuf,
 }
 
-fn model_err(path: &Path, e: impl std::fmt::Display) -> Error {
+/// A model file that could not be used: the file and what went wrong (shared with the trainer).
+pub(crate) fn model_err(path: &Path, e: impl std::fmt::Display) -> Error {
     Error::Model {
         path: path.to_path_buf(),
         message: e.to_string(),
