@@ -28,8 +28,7 @@ use crate::math::Iso;
 use crate::scene::library::{self, Variant};
 use crate::scene::{Layout, ObjectSpec, Scene};
 use crate::sensor::{
-    back_project, CameraSpec, CloudSettings, DepthSensor, HitLabel, SceneGeometry, SensorKind,
-    SensorSettings, Surface,
+    back_project, CameraSpec, CloudSettings, DepthSensor, SceneGeometry, SensorKind, SensorSettings,
 };
 
 /// `partgrasp segmenter data` settings (the `[data]` table of a training config).
@@ -187,27 +186,11 @@ impl Renderer {
 
     fn capture(
         &self,
-        scene: &Scene,
+        geometry: &SceneGeometry,
         world_from_camera: &Iso,
         seed: u64,
     ) -> (Vec<Point3<f64>>, Vec<u8>) {
-        let (table_pose, table_shape) = self.layout.table_shape();
-        let mut shapes = vec![(
-            table_pose,
-            table_shape,
-            Surface::plain(HitLabel::Table, self.layout.table.albedo as f32),
-        )];
-        for (pi, part) in scene.object.parts.iter().enumerate() {
-            for (local, shape) in &part.shapes {
-                shapes.push((
-                    scene.world_from_object * local,
-                    shape.clone(),
-                    Surface::plain(HitLabel::ObjectPart(pi as u16), part.albedo as f32),
-                ));
-            }
-        }
-        let geometry = SceneGeometry::from_shapes(shapes);
-        let (frame, labels) = self.sensor.capture(&geometry, world_from_camera, seed);
+        let (frame, labels) = self.sensor.capture(geometry, world_from_camera, seed);
         let (cloud, truth) = back_project(
             &frame,
             &labels,
@@ -237,6 +220,8 @@ impl Renderer {
             Path::new(&format!("generated/{category}-{seed}.toml")),
         )?;
         let scene = Scene::place(&self.layout, &object, seed);
+        // One geometry for every view of the instance.
+        let geometry = SceneGeometry::without_robot(&scene, &scene.world_from_object);
         let (lo, hi) = object.aabb(&scene.world_from_object.rotation);
         let target = Point3::from(
             scene.world_from_object.translation.vector + (lo.coords + hi.coords) * 0.5,
@@ -274,7 +259,8 @@ impl Renderer {
                     tilt.sin() * azimuth.sin(),
                     tilt.cos(),
                 ) * distance;
-            let (points, labels) = self.capture(&scene, &look_at(eye, aim), seed * 31 + v as u64);
+            let (points, labels) =
+                self.capture(&geometry, &look_at(eye, aim), seed * 31 + v as u64);
             out.push(Sample {
                 info: info(CloudKind::SingleView),
                 points: points.iter().map(p3).collect(),
@@ -294,7 +280,7 @@ impl Renderer {
                     tilt.sin() * azimuth.sin(),
                     tilt.cos(),
                 ) * 0.5;
-            let (pts, lbl) = self.capture(&scene, &look_at(eye, target), seed * 31 + 100 + v);
+            let (pts, lbl) = self.capture(&geometry, &look_at(eye, target), seed * 31 + 100 + v);
             for (p, l) in pts.iter().zip(lbl) {
                 let key = (
                     (p.x / voxel).floor() as i64,

@@ -268,6 +268,29 @@ impl SceneGeometry {
         robot: &Robot,
         world_from_links: &[Iso],
     ) -> Self {
+        let mut items = Self::table_and_object(scene, world_from_object);
+        for (li, link) in robot.model.links.iter().enumerate() {
+            for c in &link.collisions {
+                let (shape, pose) = c.posed(&world_from_links[li]);
+                items.push((
+                    pose,
+                    shape,
+                    Surface::plain(HitLabel::RobotLink(li as u16), ROBOT_ALBEDO),
+                ));
+            }
+        }
+        Self::from_shapes(items)
+    }
+
+    /// The table and the object at `world_from_object`, no robot (the segmenter's data engine).
+    pub fn without_robot(scene: &Scene, world_from_object: &Iso) -> Self {
+        Self::from_shapes(Self::table_and_object(scene, world_from_object))
+    }
+
+    fn table_and_object(
+        scene: &Scene,
+        world_from_object: &Iso,
+    ) -> Vec<(Iso, SharedShape, Surface)> {
         let mut items = Vec::new();
         let (table_pose, table_shape) = scene.layout.table_shape();
         items.push((
@@ -284,17 +307,7 @@ impl SceneGeometry {
                 ));
             }
         }
-        for (li, link) in robot.model.links.iter().enumerate() {
-            for c in &link.collisions {
-                let (shape, pose) = c.posed(&world_from_links[li]);
-                items.push((
-                    pose,
-                    shape,
-                    Surface::plain(HitLabel::RobotLink(li as u16), ROBOT_ALBEDO),
-                ));
-            }
-        }
-        Self::from_shapes(items)
+        items
     }
 
     /// Any set of posed shapes (test scenes: planes, bars).
