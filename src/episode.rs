@@ -668,8 +668,8 @@ impl Executor<'_> {
     /// Closes a dexterous hand from `open` towards `closed`: every finger moves at the same rate, and
     /// each stops where it is once one of its servos pushes with `stop_effort_fraction` of its effort
     /// limit (it is blocked: on the object, or on another finger), so a finger that touches first does
-    /// not shove the object towards the others. A stopped finger keeps its command, and so keeps
-    /// squeezing with that effort through lift and hold.
+    /// not shove the object towards the others. Once the closing time is over, every stopped finger
+    /// squeezes with its servos' effort limits through lift and hold.
     fn close_hand(
         &mut self,
         hand: &crate::robot::DexterousHand,
@@ -722,6 +722,20 @@ impl Executor<'_> {
                     (robot.control.finger_stiffness * (cmd[d] - q[d])).abs()
                         >= hand.stop_effort_fraction * j.effort
                 });
+            }
+        }
+        // Then squeeze: every finger is commanded to the end of its closing path, so each servo that
+        // is blocked pushes with its effort limit (the drive saturates) instead of with the few
+        // hundredths of a radian it had left when it stopped. A position setpoint held where the
+        // finger stopped is a spring with almost no preload: the grip loosened as soon as the part
+        // settled a millimetre or two in the hand (measured: pad forces fell from 5-14 N to 1-2 N
+        // during the lift).
+        for (f, js) in joints.iter().enumerate() {
+            if !stopped[f] {
+                continue;
+            }
+            for &(j, d) in js {
+                cmd[d] = (open[d] + (closed[d] - open[d]) * end).clamp(j.lower, j.upper);
             }
         }
         let zero = vec![0.0; cmd.len()];

@@ -298,3 +298,42 @@ fn the_experimental_robot_runs_only_where_a_scenario_opts_in() {
     // The parallel-jaw model is the Franka's alone.
     assert!(partgrasp::grasp::GripperModel::from_robot(&ur5e_shadow()).is_none());
 }
+
+/// Regression: the pinch and tripod thumbs closed across the palm and landed on top of a handle
+/// (the knife's contact pushed 63° below the horizontal), so the part was pressed into the table
+/// instead of squeezed. The thumb is now a post the fingers close on: its pad does not move, and
+/// at `closed` the first finger's pad faces it along the palm's z.
+#[test]
+fn the_pinch_and_tripod_thumb_is_a_post_the_fingers_press_the_part_against() {
+    let robot = ur5e_shadow();
+    let model = partgrasp::grasp::HandModel::from_robot(&robot).unwrap();
+    let hand = &model.hand;
+    let thumb = hand.fingers.iter().position(|f| f.thumb).unwrap();
+    let ff = hand.fingers.iter().position(|f| f.name == "ff").unwrap();
+    for name in ["pinch", "tripod"] {
+        let p = hand.preshapes.iter().find(|p| p.name == name).unwrap();
+        let at = |s: f64| {
+            let q: Vec<f64> = p
+                .open
+                .iter()
+                .zip(&p.closed)
+                .map(|(o, c)| o + (c - o) * s)
+                .collect();
+            let poses = model.tcp_from_links(&q);
+            (model.pad(thumb, &poses).0, model.pad(ff, &poses).0)
+        };
+        let (thumb_open, ff_open) = at(0.0);
+        let (thumb_closed, ff_closed) = at(1.0);
+        assert!(
+            (thumb_open - thumb_closed).norm() < 1e-9,
+            "{name}: the thumb moves"
+        );
+        let gap = ff_closed - thumb_closed;
+        assert!(
+            gap.z > 0.01 && gap.z > 2.0 * gap.x.abs() && gap.z > 2.0 * gap.y.abs(),
+            "{name}: thumb to first finger at closed is {gap:?}, not along the palm's z"
+        );
+        // Open, the finger is out of the way: more than 8 cm beyond the post.
+        assert!((ff_open - thumb_open).norm() > 0.08, "{name}");
+    }
+}

@@ -1,10 +1,14 @@
 //! Dexterous grasps for a multi-fingered hand, from the point cloud and the part mask only — the role
 //! DexGraspNet 2.0 plays in the paper.
 //!
-//! 1. **Grasp centres**: seeded part points, the half of twice as many nearest the observed object's
-//!    centroid (a hand resists little torque, so a pan is held by the root of its handle); each becomes
-//!    the middle of the bounding box of the part points in a slab across the part's principal axis
-//!    (PCA of the masked points), since one view sees mostly a bar's top.
+//! 1. **Grasp centres**: a hand resists little torque, so the grip goes near the observed object's
+//!    centroid. On an elongated part (a handle) the centres are where the centroid projects onto the
+//!    part's principal axis (PCA of the masked points), kept `end_margin` inside its ends, and then
+//!    at `center_spacing` steps either side; on a compact part, seeded part points, the half of twice
+//!    as many nearest the centroid. Each becomes the middle of the bounding box of the part points in
+//!    a slab across the principal axis, moved along the approach to half the part's width beyond
+//!    its nearest visible surface: one view sees mostly a bar's top, and a slab can catch an arch's
+//!    legs. A grip whose fingertips would enter the table starts as much higher.
 //! 2. **Palm poses**: the approach runs straight down or against the estimated surface normal; the
 //!    opposition axis (thumb → fingers) across the part's principal axis, the thumb on either side,
 //!    and twisted about the approach (`twists`) so the arm can reach the hand from other directions.
@@ -18,7 +22,8 @@
 //!    The variables are each closing finger's closure along its pre-shape, kept in [0, 1] so the joints
 //!    stay within the pre-shape's range (validated against the URDF limits), and a small palm offset and
 //!    twist; a seeded coordinate search minimizes it (no gradients: the hand model is parry shapes). Inside the search only the palm and fingers are checked against the cloud.
-//! 5. Candidates whose whole hand (closed, and open as it approaches) penetrates the observed cloud or
+//! 5. Candidates whose whole hand (closed, and open at the grasp and at four points back along the
+//!    approach) penetrates the observed cloud or
 //!    comes near the table, or whose thumb or fingers stay far from the part, are rejected; the rest
 //!    are ranked by energy plus a lever-arm penalty and returned with the wrist (TCP) pose, the approach,
 //!    the open (pregrasp) configuration, the refined contact configuration and the closing target.
@@ -63,6 +68,10 @@ pub struct DexterousSettings {
     /// Ranking penalty per metre between the grasp centre and the observed object's centroid (the
     /// lever arm gravity turns the part with).
     pub w_torque: f64,
+    /// An elongated part's grasp centres stay this far inside its ends (m).
+    pub end_margin: f64,
+    /// Spacing of an elongated part's grasp centres along its axis (m).
+    pub center_spacing: f64,
     /// Candidates returned at most.
     pub max_candidates: usize,
     /// Pre-shapes tried per grasp centre, in the order the part's shape ranks them.
@@ -85,6 +94,8 @@ impl Default for DexterousSettings {
             w_force_closure: 10.0,
             w_penetration: 1.0 / (0.002 * 0.002),
             w_torque: 300.0,
+            end_margin: 0.02,
+            center_spacing: 0.01,
             max_candidates: 16,
             preshapes: 2,
             twists: vec![0.0, 0.6, -0.6],
@@ -523,16 +534,60 @@ impl GraspGenerator for DexterousGenerator {
         // nearer half kept.
         let n = cloud.len().max(1) as f64;
         let centroid = Point3::from(cloud.iter().map(|p| p.coords).sum::<Vector3<f64>>() / n);
-        let mut drawn: Vec<usize> = (0..2 * s.centers)
-            .map(|_| rng.random_range(0..seen.part.len()))
-            .collect();
-        drawn.sort_by(|&a, &b| {
-            (seen.part[a] - centroid)
-                .norm()
-                .total_cmp(&(seen.part[b] - centroid).norm())
-        });
-        let centers: Vec<usize> = drawn.into_iter().take(s.centers).collect();
         let axis = geometry.axes[0];
+        let centers: Vec<usize> = if geometry.extents[0] > 2.5 * geometry.extents[1] {
+            // An elongated part (a handle) is held where the centroid projects onto its axis, kept
+            // `end_margin` inside the part's ends (the fingers are 20 mm wide), then at steps of
+            // `center_spacing` either side: gravity then turns the part little about the grip.
+            let nearest = |target: &Point3<f64>| {
+                (0..seen.part.len())
+                    .min_by(|&a, &b| {
+                        (seen.part[a] - target)
+                            .norm()
+                            .total_cmp(&(seen.part[b] - target).norm())
+                    })
+                    .unwrap_or(0)
+            };
+            let mean = Point3::from(
+                seen.part.iter().map(|p| p.coords).sum::<Vector3<f64>>() / seen.part.len() as f64,
+            );
+            let (lo, hi) =
+                seen.part
+                    .iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+                        let t = (p - mean).dot(&axis);
+                        (lo.min(t), hi.max(t))
+                    });
+            let margin = s.end_margin.min((hi - lo) / 2.0);
+            let along = (centroid - mean).dot(&axis).clamp(lo + margin, hi - margin);
+            let mut picked: Vec<usize> = Vec::new();
+            for k in 0..4 * s.centers {
+                // 0, +1, -1, +2, -2, ... steps from the centroid's projection.
+                let step = k.div_ceil(2) as f64 * if k % 2 == 1 { 1.0 } else { -1.0 };
+                let t = along + step * s.center_spacing;
+                if t < lo + margin - 1e-9 || t > hi - margin + 1e-9 {
+                    continue;
+                }
+                let c = nearest(&(mean + axis * t));
+                if !picked.contains(&c) {
+                    picked.push(c);
+                }
+                if picked.len() == s.centers {
+                    break;
+                }
+            }
+            picked
+        } else {
+            let mut drawn: Vec<usize> = (0..2 * s.centers)
+                .map(|_| rng.random_range(0..seen.part.len()))
+                .collect();
+            drawn.sort_by(|&a, &b| {
+                (seen.part[a] - centroid)
+                    .norm()
+                    .total_cmp(&(seen.part[b] - centroid).norm())
+            });
+            drawn.into_iter().take(s.centers).collect()
+        };
         let preshapes: Vec<usize> = self
             .preshapes_for(&geometry)
             .into_iter()
@@ -600,6 +655,14 @@ impl GraspGenerator for DexterousGenerator {
                             (lo.min(t), hi.max(t))
                         });
                 let width = (hi - lo).max(0.005);
+                // The grip closes at the part's middle along the approach: half its width beyond the
+                // nearest visible surface. The view sees the near side of a bar, and a slab that also
+                // catches an arch's legs or the body under a handle would put the centre too deep.
+                let near = slab
+                    .iter()
+                    .map(|p| p.coords.dot(a))
+                    .fold(f64::INFINITY, f64::min);
+                let center = center + a * (near + width / 2.0 - center.dot(a));
                 // Thumb on either side: mirror images of one grasp that put the arm on opposite
                 // sides, so one of them is usually within reach.
                 // Twisted about the approach too: the grip then crosses a bar obliquely, but the arm
@@ -629,6 +692,31 @@ impl GraspGenerator for DexterousGenerator {
                     .map(|&(s, frame, _)| (s, frame))
                     .unwrap_or((0.5, Iso::identity()));
                 let grasp_from_tcp = tcp_from_grasp.inverse();
+                // A grip whose fingertips would dig into the table starts higher on the part: the
+                // fingers reach past the pads, and a part lying on the table is still held above its
+                // middle when the sides are steep (a box handle) or the part is light.
+                let world_from_grasp = {
+                    let start =
+                        configure(p, &self.hand.hand, &vec![start_closure; p.fingers.len()]);
+                    let e = self.energy(
+                        p,
+                        &(world_from_grasp * grasp_from_tcp),
+                        &start,
+                        &seen,
+                        false,
+                        false,
+                    );
+                    if e.table > 0.0 {
+                        Iso::from_parts(
+                            (world_from_grasp.translation.vector
+                                + Vector3::z() * (e.table + 0.001))
+                                .into(),
+                            world_from_grasp.rotation,
+                        )
+                    } else {
+                        world_from_grasp
+                    }
+                };
                 let (e, world_from_tcp, q) = self.refine(
                     p,
                     &world_from_grasp,
@@ -649,9 +737,17 @@ impl GraspGenerator for DexterousGenerator {
                     return None;
                 }
                 // The hand approaches open: that configuration must fit at the grasp pose too.
-                let open = self.energy(p, &world_from_tcp, &p.open, &seen, false, true);
-                if open.penetration > s.max_penetration || open.table > 0.0 {
-                    return None;
+                // ... and on the way in: the open hand swept back along the approach.
+                let approach = world_from_grasp.rotation * Vector3::z();
+                for back in [0.0, 0.02, 0.04, 0.07, 0.1] {
+                    let at = Iso::from_parts(
+                        (world_from_tcp.translation.vector - approach * back).into(),
+                        world_from_tcp.rotation,
+                    );
+                    let open = self.energy(p, &at, &p.open, &seen, false, true);
+                    if open.penetration > s.max_penetration || open.table > 0.0 {
+                        return None;
+                    }
                 }
                 let poses = self.hand.tcp_from_links(&q);
                 let thumb = p
