@@ -701,6 +701,10 @@ impl Executor<'_> {
         // Closing runs `close_overshoot` past the pre-shape's `closed` (within the joint limits), so a
         // finger that meets the part only near the end of its path still squeezes it.
         let end = 1.0 + hand.close_overshoot;
+        // A joint's command at `t` along the closing path.
+        let along = |j: &crate::robot::Joint, d: usize, t: f64| {
+            (open[d] + (closed[d] - open[d]) * t).clamp(j.lower, j.upper)
+        };
         for _ in 0..steps {
             let mut rate = vec![0.0; cmd.len()];
             for (f, js) in joints.iter().enumerate() {
@@ -709,8 +713,7 @@ impl Executor<'_> {
                 }
                 progress[f] = (progress[f] + end / steps as f64).min(end);
                 for &(j, d) in js {
-                    cmd[d] =
-                        (open[d] + (closed[d] - open[d]) * progress[f]).clamp(j.lower, j.upper);
+                    cmd[d] = along(j, d, progress[f]);
                     rate[d] = (closed[d] - open[d]) * end / duration;
                 }
             }
@@ -724,8 +727,8 @@ impl Executor<'_> {
                 });
             }
         }
-        // Then squeeze: every finger is commanded to the end of its closing path, so each servo that
-        // is blocked pushes with its effort limit (the drive saturates) instead of with the few
+        // Then squeeze: every stopped finger is commanded to the end of its closing path (the others
+        // are there already), so each servo that is blocked pushes with its effort limit (the drive saturates) instead of with the few
         // hundredths of a radian it had left when it stopped. A position setpoint held where the
         // finger stopped is a spring with almost no preload: the grip loosened as soon as the part
         // settled a millimetre or two in the hand (measured: pad forces fell from 5-14 N to 1-2 N
@@ -735,7 +738,7 @@ impl Executor<'_> {
                 continue;
             }
             for &(j, d) in js {
-                cmd[d] = (open[d] + (closed[d] - open[d]) * end).clamp(j.lower, j.upper);
+                cmd[d] = along(j, d, end);
             }
         }
         let zero = vec![0.0; cmd.len()];

@@ -241,6 +241,8 @@ impl DexterousGenerator {
 
 /// What the generator knows about the part, from the masked points only.
 struct PartGeometry {
+    /// Centroid of the masked points.
+    mean: Point3<f64>,
     /// Principal axes, longest first (unit), and the part's extent along each (m).
     axes: [Vector3<f64>; 3],
     extents: [f64; 3],
@@ -259,15 +261,28 @@ fn part_geometry(points: &[Point3<f64>]) -> PartGeometry {
     order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
     let axes = order.map(|k| eig.eigenvectors.column(k).into_owned().normalize());
     let extents = axes.map(|a| {
-        let (lo, hi) = points
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
-                let t = p.coords.dot(&a);
-                (lo.min(t), hi.max(t))
-            });
+        let (lo, hi) = span_along(points, &Point3::origin(), &a);
         (hi - lo).max(0.0)
     });
-    PartGeometry { axes, extents }
+    PartGeometry {
+        mean: Point3::from(mean),
+        axes,
+        extents,
+    }
+}
+
+/// The smallest and largest coordinate of `points` along `dir`, measured from `origin`.
+fn span_along<'p>(
+    points: impl IntoIterator<Item = &'p Point3<f64>>,
+    origin: &Point3<f64>,
+    dir: &Vector3<f64>,
+) -> (f64, f64) {
+    points
+        .into_iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+            let t = (p - origin).dot(dir);
+            (lo.min(t), hi.max(t))
+        })
 }
 
 /// The scene as the generator sees it.
@@ -548,16 +563,8 @@ impl GraspGenerator for DexterousGenerator {
                     })
                     .unwrap_or(0)
             };
-            let mean = Point3::from(
-                seen.part.iter().map(|p| p.coords).sum::<Vector3<f64>>() / seen.part.len() as f64,
-            );
-            let (lo, hi) =
-                seen.part
-                    .iter()
-                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
-                        let t = (p - mean).dot(&axis);
-                        (lo.min(t), hi.max(t))
-                    });
+            let mean = geometry.mean;
+            let (lo, hi) = span_along(&seen.part, &mean, &axis);
             let margin = s.end_margin.min((hi - lo) / 2.0);
             let along = (centroid - mean).dot(&axis).clamp(lo + margin, hi - margin);
             let mut picked: Vec<usize> = Vec::new();
@@ -648,20 +655,12 @@ impl GraspGenerator for DexterousGenerator {
                         .unwrap_or(Vector3::y())
                 };
                 // The part's width across the grip, from the slab's visible points.
-                let (lo, hi) =
-                    slab.iter()
-                        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
-                            let t = p.coords.dot(&y);
-                            (lo.min(t), hi.max(t))
-                        });
+                let (lo, hi) = span_along(slab.iter().copied(), &Point3::origin(), &y);
                 let width = (hi - lo).max(0.005);
                 // The grip closes at the part's middle along the approach: half its width beyond the
                 // nearest visible surface. The view sees the near side of a bar, and a slab that also
                 // catches an arch's legs or the body under a handle would put the centre too deep.
-                let near = slab
-                    .iter()
-                    .map(|p| p.coords.dot(a))
-                    .fold(f64::INFINITY, f64::min);
+                let (near, _) = span_along(slab.iter().copied(), &Point3::origin(), a);
                 let center = center + a * (near + width / 2.0 - center.dot(a));
                 // Thumb on either side: mirror images of one grasp that put the arm on opposite
                 // sides, so one of them is usually within reach.
@@ -773,7 +772,7 @@ impl GraspGenerator for DexterousGenerator {
                         open: p.open.clone(),
                         grasp: q,
                         closed: p.closed.clone(),
-                        approach: world_from_grasp.rotation * Vector3::z(),
+                        approach,
                     }),
                 })
             })
