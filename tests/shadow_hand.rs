@@ -302,7 +302,8 @@ fn the_experimental_robot_runs_only_where_a_scenario_opts_in() {
 /// Regression: the pinch and tripod thumbs closed across the palm and landed on top of a handle
 /// (the knife's contact pushed 63° below the horizontal), so the part was pressed into the table
 /// instead of squeezed. The thumb is now a post the fingers close on: its pad does not move, and
-/// at `closed` the first finger's pad faces it along the palm's z.
+/// at `closed` the closing fingers' pads (their mean: the tripod's post sits between the first and
+/// middle fingers) face it along the palm's z.
 #[test]
 fn the_pinch_and_tripod_thumb_is_a_post_the_fingers_press_the_part_against() {
     let robot = ur5e_shadow();
@@ -320,20 +321,79 @@ fn the_pinch_and_tripod_thumb_is_a_post_the_fingers_press_the_part_against() {
                 .map(|(o, c)| o + (c - o) * s)
                 .collect();
             let poses = model.tcp_from_links(&q);
-            (model.pad(thumb, &poses).0, model.pad(ff, &poses).0)
+            let fingers: Vec<_> = p.fingers.iter().filter(|&&f| f != thumb).collect();
+            let mean = fingers
+                .iter()
+                .map(|&&f| model.pad(f, &poses).0.coords)
+                .sum::<Vector3<f64>>()
+                / fingers.len() as f64;
+            (model.pad(thumb, &poses).0, model.pad(ff, &poses).0, mean)
         };
-        let (thumb_open, ff_open) = at(0.0);
-        let (thumb_closed, ff_closed) = at(1.0);
+        let (thumb_open, ff_open, _) = at(0.0);
+        let (thumb_closed, _, fingers_closed) = at(1.0);
         assert!(
             (thumb_open - thumb_closed).norm() < 1e-9,
             "{name}: the thumb moves"
         );
-        let gap = ff_closed - thumb_closed;
+        // At `closed` the pads are still apart along z: the fingers press towards the post, not
+        // past it.
+        let gap = fingers_closed - thumb_closed.coords;
         assert!(
-            gap.z > 0.01 && gap.z > 2.0 * gap.x.abs() && gap.z > 2.0 * gap.y.abs(),
-            "{name}: thumb to first finger at closed is {gap:?}, not along the palm's z"
+            gap.z > 0.005 && gap.z > 2.0 * gap.x.abs() && gap.z > 2.0 * gap.y.abs(),
+            "{name}: thumb to the closing fingers at closed is {gap:?}, not along the palm's z"
         );
         // Open, the finger is out of the way: more than 8 cm beyond the post.
         assert!((ff_open - thumb_open).norm() > 0.08, "{name}");
+    }
+}
+
+/// Regression: the first thumb posts reached 22 mm past their pads along the approach, with the pad
+/// facing half back towards the palm. A grip from above must keep that tip clear of the table, so on
+/// a handle lying on the table the pads sat above its middle, the thumb landed on top of it (contact
+/// normals 83-98° below the horizontal, up to 137 N into the table) and the handle stayed behind on
+/// the lift. The posts now reach less than 20 mm past their pads (17 and 19 mm), which face the
+/// fingers.
+#[test]
+fn the_thumb_post_ends_near_its_pad_and_faces_the_fingers() {
+    let robot = ur5e_shadow();
+    let model = partgrasp::grasp::HandModel::from_robot(&robot).unwrap();
+    let hand = &model.hand;
+    let thumb = hand.fingers.iter().position(|f| f.thumb).unwrap();
+    for name in ["pinch", "tripod"] {
+        let p = hand.preshapes.iter().find(|p| p.name == name).unwrap();
+        let poses = model.tcp_from_links(&p.closed);
+        let (pad, normal) = model.pad(thumb, &poses);
+        // The deepest point of the thumb along the approach, from its collision shapes' bounds.
+        let deepest = model
+            .shapes(&p.closed)
+            .iter()
+            .filter(|s| hand.fingers[thumb].links.contains(&s.link))
+            .map(|s| {
+                let aabb = s
+                    .shape
+                    .compute_aabb(&partgrasp::math::to_pose(&s.tcp_from_shape));
+                // Corners of the bounds, projected on the approach.
+                (0..8)
+                    .map(|k| {
+                        let c = Vector3::new(
+                            if k & 1 == 0 { aabb.mins.x } else { aabb.maxs.x } as f64,
+                            if k & 2 == 0 { aabb.mins.y } else { aabb.maxs.y } as f64,
+                            if k & 4 == 0 { aabb.mins.z } else { aabb.maxs.z } as f64,
+                        );
+                        c.dot(&p.approach)
+                    })
+                    .fold(f64::NEG_INFINITY, f64::max)
+            })
+            .fold(f64::NEG_INFINITY, f64::max);
+        let beyond = deepest - pad.coords.dot(&p.approach);
+        assert!(
+            beyond < 0.020,
+            "{name}: the thumb reaches {:.1} mm past its pad along the approach",
+            beyond * 1e3
+        );
+        assert!(
+            normal.z > 0.8,
+            "{name}: the thumb pad faces {normal:?}, not the fingers along the palm's z"
+        );
     }
 }

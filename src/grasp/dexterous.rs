@@ -54,12 +54,15 @@ pub struct DexterousSettings {
     pub iterations: usize,
     /// Normal-estimation radius (m).
     pub normal_radius: f64,
-    /// A pad counts as on the part within this distance of a part point (m).
+    /// A pad counts as on the part within this distance of a part point (m). 8 mm, not 12: a pad
+    /// 12 mm above a handle lying on the table still counted, and the thumb then closed on its top.
     pub contact_tolerance: f64,
     /// Largest tolerated hand–cloud penetration after refinement (m): depth-camera noise puts a few
     /// points a millimetre or two inside any surface that touches the part.
     pub max_penetration: f64,
-    /// Clearance kept above the table by every hand shape (m).
+    /// Clearance kept above the table by every hand shape (m). The fingertips reach past the pads, so
+    /// this sets how low a grip from above can hold a handle lying on the table: each millimetre
+    /// here is a millimetre the pads sit further above the handle's middle. 1 mm, not 4.
     pub table_clearance: f64,
     /// Energy weights.
     pub w_distance: f64,
@@ -87,9 +90,9 @@ impl Default for DexterousSettings {
             approaches: 2,
             iterations: 24,
             normal_radius: 0.012,
-            contact_tolerance: 0.012,
+            contact_tolerance: 0.008,
             max_penetration: 0.004,
-            table_clearance: 0.004,
+            table_clearance: 0.001,
             w_distance: 1.0 / (0.005 * 0.005),
             w_force_closure: 10.0,
             w_penetration: 1.0 / (0.002 * 0.002),
