@@ -372,17 +372,14 @@ fn the_thumb_post_ends_near_its_pad_and_faces_the_fingers() {
                 let aabb = s
                     .shape
                     .compute_aabb(&partgrasp::math::to_pose(&s.tcp_from_shape));
-                // Corners of the bounds, projected on the approach.
-                (0..8)
-                    .map(|k| {
-                        let c = Vector3::new(
-                            if k & 1 == 0 { aabb.mins.x } else { aabb.maxs.x } as f64,
-                            if k & 2 == 0 { aabb.mins.y } else { aabb.maxs.y } as f64,
-                            if k & 4 == 0 { aabb.mins.z } else { aabb.maxs.z } as f64,
-                        );
-                        c.dot(&p.approach)
+                // The farthest corner of the bounds along the approach: per axis, the bound the
+                // approach points towards.
+                (0..3)
+                    .map(|i| {
+                        let a = p.approach[i];
+                        (aabb.mins[i] as f64 * a).max(aabb.maxs[i] as f64 * a)
                     })
-                    .fold(f64::NEG_INFINITY, f64::max)
+                    .sum::<f64>()
             })
             .fold(f64::NEG_INFINITY, f64::max);
         let beyond = deepest - pad.coords.dot(&p.approach);
