@@ -11,9 +11,8 @@ use nalgebra::Point3;
 use partgrasp::episode::HandGeometry;
 use partgrasp::grasp::{AntipodalGenerator, DexterousGenerator, GraspGenerator, GraspRequest};
 use partgrasp::scenario::Scenario;
-use partgrasp::scene::Scene;
 use partgrasp::segment::{OracleSegmenter, PartSegmenter, Prompt};
-use partgrasp::sensor::{back_project, DepthSensor, IdealDepthCamera, SceneGeometry};
+use partgrasp::sensor::IdealDepthCamera;
 
 fn scenario() -> Scenario {
     Scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/smoke.toml"))
@@ -72,25 +71,12 @@ fn benches(c: &mut Criterion) {
     g.finish();
 
     // The observation the episode captures: the object placed, the robot at its observation pose.
+    // Depth models have their own benches (benches/sensor.rs); this one only needs a cloud.
     let observe = |s: &Scenario, robot: &str| {
-        let rig = &s.rigs[robot];
-        let object = &s.objects["mug"];
-        let scene = Scene::place(&s.layout, object, 1);
-        let links = rig.robot.world_link_poses(&rig.observe_q);
-        let camera = links[rig.robot.camera_link];
-        let geometry = SceneGeometry::new(&scene, &scene.world_from_object, &rig.robot, &links);
-        // Depth models have their own benches (benches/sensor.rs); this one only needs a cloud.
-        let sensor = IdealDepthCamera::d415(848, 480);
-        let (frame, labels) = sensor.capture(&geometry, &camera, 0);
-        let (cloud, truth) = back_project(
-            &frame,
-            &labels,
-            &camera,
-            s.layout.table.top_height,
-            s.layout.workspace.center_xy,
-            &s.settings.cloud,
-        );
-        let mask = OracleSegmenter::new(object, &truth)
+        let (cloud, truth, camera) = s
+            .observe_still(robot, "mug", 1, &IdealDepthCamera::d415(848, 480))
+            .expect("observation");
+        let mask = OracleSegmenter::new(&s.objects["mug"], &truth)
             .segment(&cloud, &Prompt::parse("handle").expect("prompt"))
             .expect("mask");
         (cloud, mask, camera)

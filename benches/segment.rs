@@ -10,28 +10,16 @@ use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use partgrasp::scenario::Scenario;
-use partgrasp::scene::Scene;
 use partgrasp::segment::unipart::{default_model_dir, prepare, NativeSegmenter};
-use partgrasp::sensor::{back_project, AnalyticD415, CameraSpec, DepthSensor, SceneGeometry};
+use partgrasp::sensor::{AnalyticD415, CameraSpec};
 
 fn benches(c: &mut Criterion) {
     let s = Scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/smoke.toml"))
         .expect("smoke scenario");
-    let rig = &s.rigs["franka_panda"];
-    let scene = Scene::place(&s.layout, &s.objects["mug"], 1);
-    let links = rig.robot.world_link_poses(&rig.observe_q);
-    let camera = links[rig.robot.camera_link];
-    let geometry = SceneGeometry::new(&scene, &scene.world_from_object, &rig.robot, &links);
     let sensor = AnalyticD415::new(CameraSpec::d415("", 848, 480).rig(), Default::default());
-    let (frame, labels) = sensor.capture(&geometry, &camera, 0);
-    let (cloud, _) = back_project(
-        &frame,
-        &labels,
-        &camera,
-        s.layout.table.top_height,
-        s.layout.workspace.center_xy,
-        &s.settings.cloud,
-    );
+    let (cloud, _, _) = s
+        .observe_still("franka_panda", "mug", 1, &sensor)
+        .expect("observation");
     assert!(!cloud.is_empty(), "the mug is in view");
     let points: Vec<[f32; 3]> = (0..4096)
         .map(|i| {

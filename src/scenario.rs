@@ -16,12 +16,15 @@ use crate::episode::{
     Leader, RobotRig,
 };
 use crate::error::{Error, Result};
+use crate::math::Iso;
 use crate::physics::EngineKind;
 use crate::record::{RecordMode, RecordTarget, RecordingContext};
 use crate::robot::Robot;
 use crate::scene::{Layout, ObjectSpec, Scene};
 use crate::segment::{resolve_part, PromptForm, SegmenterKind};
-use crate::sensor::SensorKind;
+use crate::sensor::{
+    back_project, DepthSensor, GroundTruth, PointCloud, SceneGeometry, SensorKind,
+};
 
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
@@ -415,6 +418,45 @@ impl Scenario {
         for spec in &mut self.specs {
             spec.sensor = sensor;
         }
+    }
+
+    /// What `robot`'s wrist camera sees of `object` placed by `placement_seed`, through `sensor`, with
+    /// the robot at its observation pose and no physics run: the cloud as an episode back-projects
+    /// it, its ground truth, and world_from_camera. For benches and tests of the stages after capture.
+    pub fn observe_still(
+        &self,
+        robot: &str,
+        object: &str,
+        placement_seed: u64,
+        sensor: &dyn DepthSensor,
+    ) -> Result<(PointCloud, GroundTruth, Iso)> {
+        let unknown = |field: &str, name: &str, known: Vec<&String>| Error::InvalidField {
+            path: self.path.clone(),
+            field: field.to_string(),
+            expected: format!("one of {known:?}, not `{name}`"),
+        };
+        let rig = self
+            .rigs
+            .get(robot)
+            .ok_or_else(|| unknown("robots", robot, self.rigs.keys().collect()))?;
+        let spec = self
+            .objects
+            .get(object)
+            .ok_or_else(|| unknown("objects", object, self.objects.keys().collect()))?;
+        let scene = Scene::place(&self.layout, spec, placement_seed);
+        let links = rig.robot.world_link_poses(&rig.observe_q);
+        let world_from_camera = links[rig.robot.camera_link];
+        let geometry = SceneGeometry::new(&scene, &scene.world_from_object, &rig.robot, &links);
+        let (frame, labels) = sensor.capture(&geometry, &world_from_camera, 0);
+        let (cloud, truth) = back_project(
+            &frame,
+            &labels,
+            &world_from_camera,
+            self.layout.table.top_height,
+            self.layout.workspace.center_xy,
+            &self.settings.cloud,
+        );
+        Ok((cloud, truth, world_from_camera))
     }
 
     pub fn run_one(&self, spec: &EpisodeSpec) -> EpisodeRecord {

@@ -370,3 +370,24 @@ fn scenario_threshold_outside_zero_to_one_names_it() {
         "{err:?}"
     );
 }
+
+#[test]
+fn a_still_observation_of_an_unknown_object_names_the_known_ones() {
+    let s = Scenario::load(&common::root().join("scenarios/smoke.toml")).unwrap();
+    let e = s
+        .observe_still(
+            "franka_panda",
+            "teacup",
+            1,
+            &partgrasp::sensor::IdealDepthCamera::d415(848, 480),
+        )
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("smoke.toml")
+            && e.contains("`objects`")
+            && e.contains("\"mug\"")
+            && e.contains("`teacup`"),
+        "{e}"
+    );
+}

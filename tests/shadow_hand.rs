@@ -394,3 +394,62 @@ fn the_thumb_post_ends_near_its_pad_and_faces_the_fingers() {
         );
     }
 }
+
+/// The generator ranks level grips first when `w_level` dominates: the kettle's chosen grip had its
+/// thumb-to-finger axis 53° below the horizontal, and the thumb pressed down on the arch (27.5 N)
+/// while the kettle stayed on the table. Checked on the bench's observation of the mug's handle.
+#[test]
+fn a_steep_grip_axis_ranks_after_a_level_one() {
+    use nalgebra::Point3;
+    use partgrasp::episode::HandGeometry;
+    use partgrasp::grasp::{DexterousGenerator, GraspGenerator, GraspRequest};
+    use partgrasp::segment::{OracleSegmenter, PartSegmenter, Prompt};
+    use partgrasp::sensor::IdealDepthCamera;
+
+    let s = partgrasp::scenario::Scenario::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/shadow-quick.toml"),
+    )
+    .unwrap();
+    let rig = &s.rigs["ur5e_shadow"];
+    let (cloud, truth, camera) = s
+        .observe_still("ur5e_shadow", "mug", 1, &IdealDepthCamera::d415(848, 480))
+        .unwrap();
+    let mask = OracleSegmenter::new(&s.objects["mug"], &truth)
+        .segment(&cloud, &Prompt::parse("handle").unwrap())
+        .unwrap();
+    let request = GraspRequest {
+        cloud: &cloud,
+        mask: &mask,
+        viewpoint: Point3::from(camera.translation.vector),
+        table_height: s.layout.table.top_height,
+        view: None,
+        seed: 3,
+    };
+    let HandGeometry::Dexterous(hand) = &rig.hand else {
+        panic!("the UR5e carries a dexterous hand");
+    };
+    let steepness = |w_level: f64| -> Vec<f64> {
+        let mut settings = s.settings.dexterous.clone();
+        settings.w_level = w_level;
+        DexterousGenerator::new(hand.as_ref().clone(), settings)
+            .generate(&request)
+            .iter()
+            .map(|c| {
+                let axis = (c.contacts[1] - c.contacts[0]).normalize();
+                axis.z * axis.z
+            })
+            .collect()
+    };
+    let ranked_by_energy = steepness(0.0);
+    let ranked_level_first = steepness(1e6);
+    assert!(ranked_level_first.len() > 3, "{ranked_level_first:?}");
+    assert!(
+        ranked_level_first.windows(2).all(|w| w[0] <= w[1] + 1e-4),
+        "with w_level dominating, candidates are not ordered by steepness: {ranked_level_first:?}"
+    );
+    assert!(
+        ranked_by_energy.windows(2).any(|w| w[0] > w[1] + 1e-4),
+        "energy alone already orders these candidates by steepness, so this test checks nothing: \
+         {ranked_by_energy:?}"
+    );
+}

@@ -25,7 +25,8 @@
 //! 5. Candidates whose whole hand (closed, and open at the grasp and at four points back along the
 //!    approach) penetrates the observed cloud or
 //!    comes near the table, or whose thumb or fingers stay far from the part, are rejected; the rest
-//!    are ranked by energy plus a lever-arm penalty and returned with the wrist (TCP) pose, the approach,
+//!    are ranked by energy plus a lever-arm penalty and a penalty on a steep grip axis (a pad pressing
+//!    down carries none of the weight), and returned with the wrist (TCP) pose, the approach,
 //!    the open (pregrasp) configuration, the refined contact configuration and the closing target.
 //!
 //! Our own code: no crate generates dexterous grasps (DexGraspNet is Python and learned).
@@ -71,6 +72,10 @@ pub struct DexterousSettings {
     /// Ranking penalty per metre between the grasp centre and the observed object's centroid (the
     /// lever arm gravity turns the part with).
     pub w_torque: f64,
+    /// Ranking penalty on the square of the grip axis's vertical component (thumb pad to finger pad):
+    /// a pad pressing down on a part carries none of its weight, and lifting rests on friction at the
+    /// other pad alone (the kettle's thumb pressed down on its arch at 27.5 N, and the kettle stayed).
+    pub w_level: f64,
     /// An elongated part's grasp centres stay this far inside its ends (m).
     pub end_margin: f64,
     /// Spacing of an elongated part's grasp centres along its axis (m).
@@ -97,6 +102,7 @@ impl Default for DexterousSettings {
             w_force_closure: 10.0,
             w_penetration: 1.0 / (0.002 * 0.002),
             w_torque: 300.0,
+            w_level: 20.0,
             end_margin: 0.02,
             center_spacing: 0.01,
             max_candidates: 16,
@@ -763,12 +769,16 @@ impl GraspGenerator for DexterousGenerator {
                     .copied()
                     .find(|&f| !self.hand.hand.fingers[f].thumb)?;
                 let contacts = [thumb, other].map(|f| world_from_tcp * self.hand.pad(f, &poses).0);
+                let grip_axis = (contacts[1] - contacts[0])
+                    .try_normalize(1e-9)
+                    .unwrap_or_else(Vector3::zeros);
                 Some(GraspCandidate {
                     world_from_tcp,
                     width: (contacts[0] - contacts[1]).norm(),
                     score: -e.total
                         - s.w_torque
-                            * (world_from_grasp.translation.vector - centroid.coords).norm(),
+                            * (world_from_grasp.translation.vector - centroid.coords).norm()
+                        - s.w_level * grip_axis.z.powi(2),
                     contacts,
                     hand: Some(HandGrasp {
                         preshape: p.name.clone(),
