@@ -769,12 +769,13 @@ impl GraspGenerator for DexterousGenerator {
                     .copied()
                     .find(|&f| !self.hand.hand.fingers[f].thumb)?;
                 let contacts = [thumb, other].map(|f| world_from_tcp * self.hand.pad(f, &poses).0);
-                let grip_axis = (contacts[1] - contacts[0])
+                let thumb_to_finger = contacts[1] - contacts[0];
+                let grip_axis = thumb_to_finger
                     .try_normalize(1e-9)
                     .unwrap_or_else(Vector3::zeros);
                 Some(GraspCandidate {
                     world_from_tcp,
-                    width: (contacts[0] - contacts[1]).norm(),
+                    width: thumb_to_finger.norm(),
                     score: -e.total
                         - s.w_torque
                             * (world_from_grasp.translation.vector - centroid.coords).norm()
