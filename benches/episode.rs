@@ -7,7 +7,6 @@ use std::path::Path;
 use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use nalgebra::Point3;
 use partgrasp::episode::HandGeometry;
 use partgrasp::grasp::{AntipodalGenerator, DexterousGenerator, GraspGenerator, GraspRequest};
 use partgrasp::scenario::Scenario;
@@ -84,14 +83,7 @@ fn benches(c: &mut Criterion) {
     let mut g = c.benchmark_group("grasp");
     g.sample_size(20);
     let (cloud, mask, camera) = observe(&s, "franka_panda");
-    let request = GraspRequest {
-        cloud: &cloud,
-        mask: &mask,
-        viewpoint: Point3::from(camera.translation.vector),
-        table_height: s.layout.table.top_height,
-        view: None,
-        seed: 3,
-    };
+    let request = GraspRequest::seen_from(&cloud, &mask, &camera, s.layout.table.top_height, 3);
     let HandGeometry::ParallelJaw(gripper) = &s.rigs["franka_panda"].hand else {
         panic!("the Franka has a parallel jaw");
     };
@@ -104,14 +96,8 @@ fn benches(c: &mut Criterion) {
         Scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/shadow-quick.toml"))
             .expect("shadow-quick");
     let (cloud, mask, camera) = observe(&shadow, "ur5e_shadow");
-    let request = GraspRequest {
-        cloud: &cloud,
-        mask: &mask,
-        viewpoint: Point3::from(camera.translation.vector),
-        table_height: shadow.layout.table.top_height,
-        view: None,
-        seed: 3,
-    };
+    let request =
+        GraspRequest::seen_from(&cloud, &mask, &camera, shadow.layout.table.top_height, 3);
     let HandGeometry::Dexterous(hand) = &shadow.rigs["ur5e_shadow"].hand else {
         panic!("the UR5e carries a dexterous hand");
     };

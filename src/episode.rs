@@ -1308,15 +1308,11 @@ fn perceive_and_plan(
         )),
     };
     let candidates = generator.generate(&GraspRequest {
-        cloud: &cloud,
-        mask: &mask,
-        viewpoint: Point3::from(believed_camera.translation.vector),
-        table_height,
         view: Some(View {
             frame: &frame,
             world_from_camera: believed_camera,
         }),
-        seed: spec.seed,
+        ..GraspRequest::seen_from(&cloud, &mask, &believed_camera, table_height, spec.seed)
     });
     rec.grasp_ms = ms(t);
     rec.grasp_candidates = candidates.len();

@@ -400,7 +400,6 @@ fn the_thumb_post_ends_near_its_pad_and_faces_the_fingers() {
 /// while the kettle stayed on the table. Checked on the bench's observation of the mug's handle.
 #[test]
 fn a_steep_grip_axis_ranks_after_a_level_one() {
-    use nalgebra::Point3;
     use partgrasp::episode::HandGeometry;
     use partgrasp::grasp::{DexterousGenerator, GraspGenerator, GraspRequest};
     use partgrasp::segment::{OracleSegmenter, PartSegmenter, Prompt};
@@ -417,14 +416,7 @@ fn a_steep_grip_axis_ranks_after_a_level_one() {
     let mask = OracleSegmenter::new(&s.objects["mug"], &truth)
         .segment(&cloud, &Prompt::parse("handle").unwrap())
         .unwrap();
-    let request = GraspRequest {
-        cloud: &cloud,
-        mask: &mask,
-        viewpoint: Point3::from(camera.translation.vector),
-        table_height: s.layout.table.top_height,
-        view: None,
-        seed: 3,
-    };
+    let request = GraspRequest::seen_from(&cloud, &mask, &camera, s.layout.table.top_height, 3);
     let HandGeometry::Dexterous(hand) = &rig.hand else {
         panic!("the UR5e carries a dexterous hand");
     };

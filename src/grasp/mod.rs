@@ -31,6 +31,27 @@ pub struct GraspRequest<'a> {
     pub seed: u64,
 }
 
+impl<'a> GraspRequest<'a> {
+    /// A request for `cloud` as the camera at `world_from_camera` saw it, normals oriented towards
+    /// that camera, with no depth image (so no free-space check).
+    pub fn seen_from(
+        cloud: &'a PointCloud,
+        mask: &'a PartMask,
+        world_from_camera: &Iso,
+        table_height: f64,
+        seed: u64,
+    ) -> Self {
+        GraspRequest {
+            cloud,
+            mask,
+            viewpoint: Point3::from(world_from_camera.translation.vector),
+            table_height,
+            view: None,
+            seed,
+        }
+    }
+}
+
 /// A depth frame with the camera pose it was taken from.
 #[derive(Clone, Copy)]
 pub struct View<'a> {
