@@ -74,7 +74,9 @@ pub struct MotionSettings {
     /// Waypoint spacing of straight-line tool moves (m).
     pub waypoint_spacing: f64,
     /// Largest joint change (rad) of an IK branch other than the nearest one that the planner tries
-    /// when the nearest collides.
+    /// when the nearest collides. 3.5, not 2.5: a palm-down hand low over the table often clears it
+    /// only on a branch that turns a joint 2.5–3.5 rad from the observation pose (the UR5e's joints
+    /// turn ±2π), and the longer swing to the pregrasp costs seconds, not the grasp.
     pub max_branch_change: f64,
 }
 
@@ -90,7 +92,7 @@ impl Default for MotionSettings {
             hold: 2.0,
             max_candidates: 16,
             waypoint_spacing: 0.01,
-            max_branch_change: 2.5,
+            max_branch_change: 3.5,
         }
     }
 }

@@ -445,3 +445,36 @@ fn a_steep_grip_axis_ranks_after_a_level_one() {
          {ranked_by_energy:?}"
     );
 }
+
+/// Regression: the hammer's first-ranked grip (shadow-quick's episode, placement 0) puts the arm
+/// through the table on every IK branch within 2.5 rad per joint of the observation pose, and with
+/// every other candidate out of reach too the episode ended `collision`. The planner now also takes
+/// branches up to 3.5 rad away (`[settings.motion] max_branch_change`): the move to the pregrasp is a
+/// longer swing, and the first-ranked grip is the one executed.
+#[test]
+fn a_far_ik_branch_reaches_the_first_ranked_grip() {
+    use partgrasp::score::FailureReason;
+    let mut s = partgrasp::scenario::Scenario::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/shadow-quick.toml"),
+    )
+    .unwrap();
+    let spec = s
+        .specs
+        .iter()
+        .find(|e| e.object == "hammer")
+        .cloned()
+        .unwrap();
+    s.settings.motion.max_branch_change = 2.5;
+    let near = s.run_one(&spec);
+    assert_eq!(near.failure, Some(FailureReason::Collision), "{near:?}");
+    s.settings.motion.max_branch_change = 3.5;
+    let far = s.run_one(&spec);
+    assert_eq!(far.grasp_rank, Some(0), "{far:?}");
+    assert!(
+        !matches!(
+            far.failure,
+            Some(FailureReason::Collision | FailureReason::Unreachable)
+        ),
+        "{far:?}"
+    );
+}
