@@ -447,8 +447,8 @@ fn a_steep_grip_axis_ranks_after_a_level_one() {
 }
 
 /// Regression: the hammer's first-ranked grip (shadow-quick's episode, placement 0) puts the arm
-/// through the table on every IK branch within 2.5 rad per joint of the observation pose, and with
-/// every other candidate out of reach too the episode ended `collision`. The planner now also takes
+/// through the table on every IK branch within 2.5 rad per joint of the observation pose; none of the
+/// other 15 candidates planned either, and the episode ended `collision`. The planner now also takes
 /// branches up to 3.5 rad away (`[settings.motion] max_branch_change`): the move to the pregrasp is a
 /// longer swing, and the first-ranked grip is the one executed.
 #[test]
