@@ -1309,14 +1309,57 @@ fn perceive_and_plan(
             settings.dexterous.clone(),
         )),
     };
-    let candidates = generator.generate(&GraspRequest {
+    let request = GraspRequest {
         view: Some(View {
             frame: &frame,
             world_from_camera: believed_camera,
         }),
         ..GraspRequest::seen_from(&cloud, &mask, &believed_camera, table_height, spec.seed)
-    });
+    };
+    let mut candidates = generator.generate(&request);
     rec.grasp_ms = ms(t);
+    let current = robot.with_hand(&ex.arm_cmd, &ex.hand_cmd);
+    // Plan: the first candidate, in rank order, with a reachable and table-free motion.
+    let plan_first = |candidates: &[GraspCandidate], first_rank: usize| {
+        let mut last = None;
+        for (k, c) in candidates.iter().take(motion.max_candidates).enumerate() {
+            let rank = first_rank + k;
+            match plan_grasp(
+                rig,
+                c,
+                &current,
+                table_height,
+                motion,
+                spec.seed.wrapping_add(rank as u64 * 7919),
+            ) {
+                Ok(plan) => return Ok((rank, plan)),
+                Err(e) => last = Some(e),
+            }
+        }
+        Err(last)
+    };
+    let t = Instant::now();
+    let mut planned = plan_first(&candidates, 0);
+    rec.plan_ms = ms(t);
+    if planned.is_err() {
+        // None of them could be planned, or there were none: the generator's fallback pass tries hand
+        // poses the first did not (ranks go on after the first pass's).
+        let t = Instant::now();
+        let fallback = generator.generate_fallback(&request);
+        rec.grasp_ms += ms(t);
+        if !fallback.is_empty() {
+            let t = Instant::now();
+            let tried = candidates.len();
+            let second = plan_first(&fallback, tried);
+            rec.plan_ms += ms(t);
+            candidates.extend(fallback);
+            planned = match (second, planned) {
+                (Ok(p), _) => Ok(p),
+                (Err(Some(e)), _) => Err(Some(e)),
+                (Err(None), first) => first,
+            };
+        }
+    }
     rec.grasp_candidates = candidates.len();
     if let Some(tr) = &mut ex.trace {
         tr.candidates_time = ex.engine.time();
@@ -1336,29 +1379,10 @@ fn perceive_and_plan(
         );
         return Ok(None);
     }
-
-    // Plan: the first candidate, in rank order, with a reachable and table-free motion.
-    let t = Instant::now();
-    let current = robot.with_hand(&ex.arm_cmd, &ex.hand_cmd);
-    let mut chosen = None;
-    let mut last = None;
-    for (rank, c) in candidates.iter().take(motion.max_candidates).enumerate() {
-        match plan_grasp(
-            rig,
-            c,
-            &current,
-            table_height,
-            motion,
-            spec.seed.wrapping_add(rank as u64 * 7919),
-        ) {
-            Ok(plan) => {
-                chosen = Some((rank, c, plan));
-                break;
-            }
-            Err(e) => last = Some(e),
-        }
-    }
-    rec.plan_ms = ms(t);
+    let (chosen, last) = match planned {
+        Ok((rank, plan)) => (Some((rank, &candidates[rank], plan)), None),
+        Err(last) => (None, last),
+    };
     let Some((rank, candidate, plan)) = chosen else {
         match last {
             Some(PlanError::Collision(d)) => rec.fail(FailureReason::Collision, d),

@@ -395,35 +395,70 @@ fn the_thumb_post_ends_near_its_pad_and_faces_the_fingers() {
     }
 }
 
+/// shadow-quick's scenario, the bench's still observation of the mug (placement 1) by the UR5e's
+/// camera, the oracle's mask of its handle and the hand model.
+struct MugHandleSeen {
+    scenario: partgrasp::scenario::Scenario,
+    cloud: partgrasp::sensor::PointCloud,
+    mask: partgrasp::segment::PartMask,
+    camera: partgrasp::math::Iso,
+    hand: partgrasp::grasp::HandModel,
+}
+
+impl MugHandleSeen {
+    fn new() -> Self {
+        use partgrasp::episode::HandGeometry;
+        use partgrasp::segment::{OracleSegmenter, PartSegmenter, Prompt};
+        use partgrasp::sensor::IdealDepthCamera;
+
+        let scenario = partgrasp::scenario::Scenario::load(
+            &Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/shadow-quick.toml"),
+        )
+        .unwrap();
+        let (cloud, truth, camera) = scenario
+            .observe_still("ur5e_shadow", "mug", 1, &IdealDepthCamera::d415(848, 480))
+            .unwrap();
+        let mask = OracleSegmenter::new(&scenario.objects["mug"], &truth)
+            .segment(&cloud, &Prompt::parse("handle").unwrap())
+            .unwrap();
+        let HandGeometry::Dexterous(hand) = &scenario.rigs["ur5e_shadow"].hand else {
+            panic!("the UR5e carries a dexterous hand");
+        };
+        let hand = hand.as_ref().clone();
+        MugHandleSeen {
+            scenario,
+            cloud,
+            mask,
+            camera,
+            hand,
+        }
+    }
+
+    /// The generator's request for this view (seed 3).
+    fn request(&self) -> partgrasp::grasp::GraspRequest<'_> {
+        partgrasp::grasp::GraspRequest::seen_from(
+            &self.cloud,
+            &self.mask,
+            &self.camera,
+            self.scenario.layout.table.top_height,
+            3,
+        )
+    }
+}
+
 /// The generator ranks level grips first when `w_level` dominates: the kettle's chosen grip had its
 /// thumb-to-finger axis 53° below the horizontal, and the thumb pressed down on the arch (27.5 N)
 /// while the kettle stayed on the table. Checked on the bench's observation of the mug's handle.
 #[test]
 fn a_steep_grip_axis_ranks_after_a_level_one() {
-    use partgrasp::episode::HandGeometry;
-    use partgrasp::grasp::{DexterousGenerator, GraspGenerator, GraspRequest};
-    use partgrasp::segment::{OracleSegmenter, PartSegmenter, Prompt};
-    use partgrasp::sensor::IdealDepthCamera;
+    use partgrasp::grasp::{DexterousGenerator, GraspGenerator};
 
-    let s = partgrasp::scenario::Scenario::load(
-        &Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/shadow-quick.toml"),
-    )
-    .unwrap();
-    let rig = &s.rigs["ur5e_shadow"];
-    let (cloud, truth, camera) = s
-        .observe_still("ur5e_shadow", "mug", 1, &IdealDepthCamera::d415(848, 480))
-        .unwrap();
-    let mask = OracleSegmenter::new(&s.objects["mug"], &truth)
-        .segment(&cloud, &Prompt::parse("handle").unwrap())
-        .unwrap();
-    let request = GraspRequest::seen_from(&cloud, &mask, &camera, s.layout.table.top_height, 3);
-    let HandGeometry::Dexterous(hand) = &rig.hand else {
-        panic!("the UR5e carries a dexterous hand");
-    };
+    let seen = MugHandleSeen::new();
+    let (s, hand, request) = (&seen.scenario, &seen.hand, seen.request());
     let steepness = |w_level: f64| -> Vec<f64> {
         let mut settings = s.settings.dexterous.clone();
         settings.w_level = w_level;
-        DexterousGenerator::new(hand.as_ref().clone(), settings)
+        DexterousGenerator::new(hand.clone(), settings)
             .generate(&request)
             .iter()
             .map(|c| {
@@ -476,5 +511,73 @@ fn a_far_ik_branch_reaches_the_first_ranked_grip() {
             Some(FailureReason::Collision | FailureReason::Unreachable)
         ),
         "{far:?}"
+    );
+}
+
+/// The fallback pass builds only hand poses the first pass did not try, and the first pass does not
+/// depend on the fallback's settings. Checked on the bench's observation of the mug's handle.
+#[test]
+fn the_fallback_pass_tries_only_what_the_first_did_not() {
+    use partgrasp::grasp::{DexterousGenerator, GraspGenerator};
+
+    let seen = MugHandleSeen::new();
+    let (s, hand, request) = (&seen.scenario, &seen.hand, seen.request());
+    let generator = |twists: Vec<f64>| {
+        let mut settings = s.settings.dexterous.clone();
+        settings.fallback_approaches = settings.approaches;
+        settings.fallback_twists = twists;
+        DexterousGenerator::new(hand.clone(), settings)
+    };
+    let scores = |c: Vec<partgrasp::grasp::GraspCandidate>| -> Vec<f64> {
+        c.iter().map(|c| c.score).collect()
+    };
+    let with_fallback = generator(vec![1.0, -1.0, 1.4, -1.4]);
+    let without = generator(Vec::new());
+    assert_eq!(
+        scores(with_fallback.generate(&request)),
+        scores(without.generate(&request)),
+        "the first pass changed with the fallback's settings"
+    );
+    assert!(
+        !with_fallback.generate_fallback(&request).is_empty(),
+        "the extra twists found no candidate, so this test checks nothing"
+    );
+    // The first pass's twists listed again as fallback twists are not tried twice.
+    let repeated = generator(s.settings.dexterous.twists.clone());
+    assert!(repeated.generate_fallback(&request).is_empty());
+    assert!(without.generate_fallback(&request).is_empty());
+}
+
+/// Regression: shadow-quick's mug episode (placement 0) had candidates, and every one of them put the
+/// arm through the table or out of reach: the episode ended `collision`. The fallback pass's grips,
+/// twisted 1.0 and 1.4 rad about the approach, put the wrist elsewhere, and one of them is executed.
+#[test]
+fn grips_out_of_reach_fall_back_to_twisted_ones() {
+    use partgrasp::score::FailureReason;
+    let mut s = partgrasp::scenario::Scenario::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/shadow-quick.toml"),
+    )
+    .unwrap();
+    let spec = s.specs.iter().find(|e| e.object == "mug").cloned().unwrap();
+    let twists = std::mem::take(&mut s.settings.dexterous.fallback_twists);
+    let first_only = s.run_one(&spec);
+    assert_eq!(
+        first_only.failure,
+        Some(FailureReason::Collision),
+        "{first_only:?}"
+    );
+    s.settings.dexterous.fallback_twists = twists;
+    let with_fallback = s.run_one(&spec);
+    let rank = with_fallback.grasp_rank.expect("a grip is executed");
+    assert!(
+        rank >= first_only.grasp_candidates,
+        "rank {rank} is a first-pass candidate"
+    );
+    assert!(
+        !matches!(
+            with_fallback.failure,
+            Some(FailureReason::Collision | FailureReason::Unreachable)
+        ),
+        "{with_fallback:?}"
     );
 }

@@ -28,6 +28,10 @@
 //!    are ranked by energy plus a lever-arm penalty and a penalty on a steep grip axis (a pad pressing
 //!    down carries none of the weight), and returned with the wrist (TCP) pose, the approach,
 //!    the open (pregrasp) configuration, the refined contact configuration and the closing target.
+//! 6. **Fallback pass** (`GraspGenerator::generate_fallback`): when the episode can plan none of the
+//!    candidates (every one out of the arm's reach or with the arm through the table), the same centres
+//!    are tried with the twists `fallback_twists` (±1.0, ±1.4 rad) that the first pass left out. A
+//!    pinch's grip axis runs along the forearm, so the twist decides where the wrist goes.
 //!
 //! Our own code: no crate generates dexterous grasps (DexGraspNet is Python and learned).
 
@@ -86,6 +90,13 @@ pub struct DexterousSettings {
     pub preshapes: usize,
     /// Rotations of the grip about the approach tried per centre (rad).
     pub twists: Vec<f64>,
+    /// The fallback pass (`GraspGenerator::generate_fallback`, asked for when no first-pass candidate
+    /// can be planned): approach directions tried, and rotations about the approach tried besides
+    /// `twists`. A palm-down pinch's grip axis runs along the forearm, so the twist decides where the
+    /// wrist goes: across a part lying tangentially 0.45 m out, an untwisted grip puts the flange
+    /// inside the UR5e's inner workspace or beyond its reach.
+    pub fallback_approaches: usize,
+    pub fallback_twists: Vec<f64>,
 }
 
 impl Default for DexterousSettings {
@@ -108,6 +119,8 @@ impl Default for DexterousSettings {
             max_candidates: 16,
             preshapes: 2,
             twists: vec![0.0, 0.6, -0.6],
+            fallback_approaches: 2,
+            fallback_twists: vec![1.0, -1.0, 1.4, -1.4],
         }
     }
 }
@@ -521,12 +534,30 @@ impl DexterousGenerator {
     }
 }
 
+/// Which of the generator's passes builds the hand poses: the first, or the fallback that tries the
+/// approaches and twists the first did not.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Pass {
+    First,
+    Fallback,
+}
+
 impl GraspGenerator for DexterousGenerator {
     fn name(&self) -> &str {
         "dexterous"
     }
 
     fn generate(&self, request: &GraspRequest) -> Vec<GraspCandidate> {
+        self.generate_pass(request, Pass::First)
+    }
+
+    fn generate_fallback(&self, request: &GraspRequest) -> Vec<GraspCandidate> {
+        self.generate_pass(request, Pass::Fallback)
+    }
+}
+
+impl DexterousGenerator {
+    fn generate_pass(&self, request: &GraspRequest, pass: Pass) -> Vec<GraspCandidate> {
         let s = &self.settings;
         let cloud = &request.cloud.points;
         let part: Vec<Point3<f64>> = cloud
@@ -652,7 +683,11 @@ impl GraspGenerator for DexterousGenerator {
                 (down - n).try_normalize(1e-6).unwrap_or(down),
                 (down + axis.cross(&down) * 0.5).normalize(),
             ];
-            for a in approaches.iter().take(s.approaches) {
+            let tried = match pass {
+                Pass::First => s.approaches,
+                Pass::Fallback => s.fallback_approaches.max(s.approaches),
+            };
+            for (ai, a) in approaches.iter().enumerate().take(tried) {
                 // Close across the part's long axis; for a compact part any direction across the
                 // approach.
                 let across = axis.cross(a);
@@ -677,7 +712,19 @@ impl GraspGenerator for DexterousGenerator {
                 // reaches the hand from other directions.
                 for &pi in &preshapes {
                     for side in [y, -y] {
-                        for &twist in &s.twists {
+                        // The fallback pass tries what the first did not: the extra twists at every
+                        // approach, and the first pass's twists at the extra approaches.
+                        let twists = s.twists.iter().map(|&t| (t, true)).chain(
+                            s.fallback_twists
+                                .iter()
+                                .filter(|t| !s.twists.contains(t))
+                                .map(|&t| (t, false)),
+                        );
+                        for (twist, first_twist) in twists {
+                            let in_first_pass = first_twist && ai < s.approaches;
+                            if in_first_pass != (pass == Pass::First) {
+                                continue;
+                            }
                             let side = UnitQuaternion::from_scaled_axis(*a * twist) * side;
                             jobs.push((pi, Point3::from(center), *a, side, width));
                         }

@@ -110,6 +110,12 @@ pub struct HandGrasp {
 pub trait GraspGenerator: Send + Sync {
     fn name(&self) -> &str;
     fn generate(&self, request: &GraspRequest) -> Vec<GraspCandidate>;
+    /// More candidates for the same request, from hand poses [`Self::generate`] did not try: the
+    /// episode asks for them only when none of the first ones could be planned (all out of reach or
+    /// through the table) or there were none. Empty by default.
+    fn generate_fallback(&self, _request: &GraspRequest) -> Vec<GraspCandidate> {
+        Vec::new()
+    }
 }
 
 /// An axis-aligned box in the TCP frame.
