@@ -1353,10 +1353,10 @@ fn perceive_and_plan(
             let second = plan_first(&fallback, tried);
             rec.plan_ms += ms(t);
             candidates.extend(fallback);
+            // The fallback's outcome, unless it tried nothing (then the first pass's error stands).
             planned = match (second, planned) {
-                (Ok(p), _) => Ok(p),
-                (Err(Some(e)), _) => Err(Some(e)),
                 (Err(None), first) => first,
+                (second, _) => second,
             };
         }
     }
@@ -1379,18 +1379,18 @@ fn perceive_and_plan(
         );
         return Ok(None);
     }
-    let (chosen, last) = match planned {
-        Ok((rank, plan)) => (Some((rank, &candidates[rank], plan)), None),
-        Err(last) => (None, last),
-    };
-    let Some((rank, candidate, plan)) = chosen else {
-        match last {
-            Some(PlanError::Collision(d)) => rec.fail(FailureReason::Collision, d),
-            Some(PlanError::Unreachable(d)) => rec.fail(FailureReason::Unreachable, d),
-            None => rec.fail(FailureReason::Unreachable, "no candidate tried"),
+    let (rank, plan) = match planned {
+        Ok(chosen) => chosen,
+        Err(last) => {
+            match last {
+                Some(PlanError::Collision(d)) => rec.fail(FailureReason::Collision, d),
+                Some(PlanError::Unreachable(d)) => rec.fail(FailureReason::Unreachable, d),
+                None => rec.fail(FailureReason::Unreachable, "no candidate tried"),
+            }
+            return Ok(None);
         }
-        return Ok(None);
     };
+    let candidate = &candidates[rank];
     rec.grasp_rank = Some(rank);
     if let Some(tr) = &mut ex.trace {
         tr.chosen = Some(rank);

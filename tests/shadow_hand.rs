@@ -481,6 +481,26 @@ fn a_steep_grip_axis_ranks_after_a_level_one() {
     );
 }
 
+/// shadow-quick's scenario and its episode with `object`.
+fn shadow_quick_episode(
+    object: &str,
+) -> (
+    partgrasp::scenario::Scenario,
+    partgrasp::episode::EpisodeSpec,
+) {
+    let s = partgrasp::scenario::Scenario::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/shadow-quick.toml"),
+    )
+    .unwrap();
+    let spec = s
+        .specs
+        .iter()
+        .find(|e| e.object == object)
+        .cloned()
+        .unwrap();
+    (s, spec)
+}
+
 /// Regression: the hammer's first-ranked grip (shadow-quick's episode, placement 0) puts the arm
 /// through the table on every IK branch within 2.5 rad per joint of the observation pose; none of the
 /// other 15 candidates planned either, and the episode ended `collision`. The planner now also takes
@@ -489,16 +509,7 @@ fn a_steep_grip_axis_ranks_after_a_level_one() {
 #[test]
 fn a_far_ik_branch_reaches_the_first_ranked_grip() {
     use partgrasp::score::FailureReason;
-    let mut s = partgrasp::scenario::Scenario::load(
-        &Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/shadow-quick.toml"),
-    )
-    .unwrap();
-    let spec = s
-        .specs
-        .iter()
-        .find(|e| e.object == "hammer")
-        .cloned()
-        .unwrap();
+    let (mut s, spec) = shadow_quick_episode("hammer");
     s.settings.motion.max_branch_change = 2.5;
     let near = s.run_one(&spec);
     assert_eq!(near.failure, Some(FailureReason::Collision), "{near:?}");
@@ -554,11 +565,7 @@ fn the_fallback_pass_tries_only_what_the_first_did_not() {
 #[test]
 fn grips_out_of_reach_fall_back_to_twisted_ones() {
     use partgrasp::score::FailureReason;
-    let mut s = partgrasp::scenario::Scenario::load(
-        &Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/shadow-quick.toml"),
-    )
-    .unwrap();
-    let spec = s.specs.iter().find(|e| e.object == "mug").cloned().unwrap();
+    let (mut s, spec) = shadow_quick_episode("mug");
     let twists = std::mem::take(&mut s.settings.dexterous.fallback_twists);
     let first_only = s.run_one(&spec);
     assert_eq!(

@@ -90,12 +90,13 @@ pub struct DexterousSettings {
     pub preshapes: usize,
     /// Rotations of the grip about the approach tried per centre (rad).
     pub twists: Vec<f64>,
-    /// The fallback pass (`GraspGenerator::generate_fallback`, asked for when no first-pass candidate
-    /// can be planned): approach directions tried, and rotations about the approach tried besides
-    /// `twists`. A palm-down pinch's grip axis runs along the forearm, so the twist decides where the
-    /// wrist goes: across a part lying tangentially 0.45 m out, an untwisted grip puts the flange
-    /// inside the UR5e's inner workspace or beyond its reach.
+    /// Approach directions the fallback pass (`GraspGenerator::generate_fallback`, asked for when no
+    /// first-pass candidate can be planned) tries; those beyond `approaches` get every twist.
     pub fallback_approaches: usize,
+    /// Rotations about the approach the fallback pass tries besides `twists`. A palm-down pinch's grip
+    /// axis runs along the forearm, so the twist decides where the wrist goes: across a part lying
+    /// tangentially 0.45 m out, an untwisted grip puts the flange inside the UR5e's inner workspace or
+    /// beyond its reach.
     pub fallback_twists: Vec<f64>,
 }
 
@@ -536,7 +537,7 @@ impl DexterousGenerator {
 
 /// Which of the generator's passes builds the hand poses: the first, or the fallback that tries the
 /// approaches and twists the first did not.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy)]
 enum Pass {
     First,
     Fallback,
@@ -655,6 +656,15 @@ impl DexterousGenerator {
                 }
             })
             .collect();
+        // The fallback pass tries what the first did not: the extra twists at the first pass's
+        // approaches, and every twist at the approaches beyond them.
+        let extra_twists: Vec<f64> = s
+            .fallback_twists
+            .iter()
+            .filter(|t| !s.twists.contains(t))
+            .copied()
+            .collect();
+        let every_twist: Vec<f64> = s.twists.iter().chain(&extra_twists).copied().collect();
         let mut jobs = Vec::new();
         for &c in &centers {
             // The cross-section of the part around the sampled point: its centre is where the grasp
@@ -688,6 +698,11 @@ impl DexterousGenerator {
                 Pass::Fallback => s.fallback_approaches.max(s.approaches),
             };
             for (ai, a) in approaches.iter().enumerate().take(tried) {
+                let twists: &[f64] = match pass {
+                    Pass::First => &s.twists,
+                    Pass::Fallback if ai < s.approaches => &extra_twists,
+                    Pass::Fallback => &every_twist,
+                };
                 // Close across the part's long axis; for a compact part any direction across the
                 // approach.
                 let across = axis.cross(a);
@@ -712,19 +727,7 @@ impl DexterousGenerator {
                 // reaches the hand from other directions.
                 for &pi in &preshapes {
                     for side in [y, -y] {
-                        // The fallback pass tries what the first did not: the extra twists at every
-                        // approach, and the first pass's twists at the extra approaches.
-                        let twists = s.twists.iter().map(|&t| (t, true)).chain(
-                            s.fallback_twists
-                                .iter()
-                                .filter(|t| !s.twists.contains(t))
-                                .map(|&t| (t, false)),
-                        );
-                        for (twist, first_twist) in twists {
-                            let in_first_pass = first_twist && ai < s.approaches;
-                            if in_first_pass != (pass == Pass::First) {
-                                continue;
-                            }
+                        for &twist in twists {
                             let side = UnitQuaternion::from_scaled_axis(*a * twist) * side;
                             jobs.push((pi, Point3::from(center), *a, side, width));
                         }
