@@ -543,9 +543,16 @@ struct Executor<'a> {
     /// The motion phase being executed (for diagnostics).
     phase: &'static str,
     max_tracking_error: f64,
+    /// Where the largest tracking error happened: arm joint (index into the arm's joints), phase.
+    worst_tracking: Option<(usize, &'static str)>,
     /// Grip samples during the hold: (measured, commanded) squeeze force per finger (N).
     hold_grip: Vec<(f64, f64)>,
     max_hold_relative_speed: Option<f64>,
+    /// The object and the table's top, to watch the object's lowest point against it.
+    object: &'a ObjectSpec,
+    table_height: f64,
+    /// Deepest the object's lowest point went below the table's top (m).
+    max_table_sink: f64,
     steps: usize,
     /// Filled only when the episode is recorded.
     trace: Option<EpisodeTrace>,
@@ -582,6 +589,10 @@ impl Executor<'_> {
             }
         }
         if self.steps.is_multiple_of(10) {
+            let world_from_object = self.engine.object_pose();
+            let lowest =
+                world_from_object.translation.z + self.object.lowest_z(&world_from_object.rotation);
+            self.max_table_sink = self.max_table_sink.max(self.table_height - lowest);
             for c in self.engine.robot_object_contacts() {
                 if c.depth > self.max_penetration {
                     self.max_penetration = c.depth;
@@ -591,8 +602,11 @@ impl Executor<'_> {
         }
         if self.steps.is_multiple_of(5) {
             let q = self.rig.robot.arm_q(&self.engine.joint_positions());
-            for (m, c) in q.iter().zip(&self.arm_cmd) {
-                self.max_tracking_error = self.max_tracking_error.max((m - c).abs());
+            for (j, (m, c)) in q.iter().zip(&self.arm_cmd).enumerate() {
+                if (m - c).abs() > self.max_tracking_error {
+                    self.max_tracking_error = (m - c).abs();
+                    self.worst_tracking = Some((j, self.phase));
+                }
             }
         }
         Ok(())
@@ -772,7 +786,8 @@ impl Executor<'_> {
     }
 
     /// The invariants measured so far; `object` names the part of the deepest penetration.
-    fn invariants(&self, object: &ObjectSpec) -> PhysicsInvariants {
+    fn invariants(&self) -> PhysicsInvariants {
+        let object = self.object;
         let n = self.hold_grip.len();
         let mean = |f: fn(&(f64, f64)) -> f64| {
             (n > 0).then(|| round6(self.hold_grip.iter().map(f).sum::<f64>() / n as f64))
@@ -790,7 +805,21 @@ impl Executor<'_> {
                 .then(|| round6(self.hold_grip.iter().map(|g| g.0).fold(0.0, f64::max))),
             grip_force_mean_n: mean(|g| g.0),
             max_tracking_error_rad: round6(self.max_tracking_error),
+            worst_tracking: self.worst_tracking.map(|(j, phase)| {
+                let model = &self.rig.robot.model;
+                let joint = self
+                    .rig
+                    .robot
+                    .arm
+                    .path
+                    .iter()
+                    .filter(|&&k| model.joints[k].dof.is_some())
+                    .nth(j)
+                    .map_or("?", |&k| model.joints[k].name.as_str());
+                format!("{joint} during {phase}")
+            }),
             max_hold_relative_speed_mps: self.max_hold_relative_speed.map(round6),
+            max_table_sink_m: Some(round6(self.max_table_sink.max(0.0))),
         }
     }
 
@@ -940,8 +969,12 @@ fn run_stages(
         deepest: None,
         phase: "settle",
         max_tracking_error: 0.0,
+        worst_tracking: None,
         hold_grip: Vec::new(),
         max_hold_relative_speed: None,
+        object,
+        table_height: layout.table.top_height,
+        max_table_sink: 0.0,
         steps: 0,
         trace: trace.take(),
     };
@@ -959,7 +992,7 @@ fn run_stages(
     );
     *trace = ex.trace.take();
     *sim_time = ex.engine.time();
-    rec.invariants = ex.invariants(object);
+    rec.invariants = ex.invariants();
     let violations = rec.invariants.violations(&settings.invariants);
     if !violations.is_empty() {
         rec.success = false;

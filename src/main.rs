@@ -405,10 +405,21 @@ fn validate_physics(
         layout: &layout,
     };
     let checks = bench.all(&objects)?;
+    // Shown, not counted: the default table is softer than this scene allows (a known limitation,
+    // `PhysicsSettings::fixed_contact_natural_frequency`).
+    let known_limitations = [bench.table_stiffness()?];
     if json {
-        println!("{}", serde_json::to_string_pretty(&checks)?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::json!({
+                "checks": checks,
+                "known_limitations": known_limitations,
+            }))?
+        );
     } else {
         print!("{}", validate::table(&checks));
+        println!("known limitation, not counted:");
+        print!("{}", validate::table(&known_limitations));
     }
     let failed = checks.iter().filter(|c| !c.pass).count();
     if failed > 0 {

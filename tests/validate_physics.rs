@@ -63,6 +63,40 @@ fn contact_stiffness_check_fails_with_rapier_default_softness() {
     );
 }
 
+/// rapier softens contacts with fixed bodies separately (60 Hz / 10 by default, kept: see
+/// `PhysicsSettings::fixed_contact_natural_frequency`); the Shadow Hand's fingers press thin handles
+/// 8–11 mm into that table on grasp20. The table-stiffness scene catches that softness and passes
+/// with the stiff table a scenario can choose.
+#[test]
+fn table_stiffness_check_catches_the_soft_table_and_passes_a_stiff_one() {
+    let layout = common::layout();
+    let robot = common::panda_rig(&layout).robot;
+    let soft = PhysicsSettings {
+        fixed_contact_natural_frequency: 60.0,
+        fixed_contact_damping_ratio: 10.0,
+        ..PhysicsSettings::default()
+    };
+    let check = bench_with(soft, &robot, &layout).table_stiffness().unwrap();
+    print!("{}", validate::table(std::slice::from_ref(&check)));
+    assert!(
+        !check.pass,
+        "the table-stiffness check must catch a soft table: {check:?}"
+    );
+    assert_eq!(
+        PhysicsSettings::default().fixed_contact_natural_frequency,
+        60.0
+    );
+    let stiff = PhysicsSettings {
+        fixed_contact_natural_frequency: 200.0,
+        fixed_contact_damping_ratio: 3.0,
+        ..PhysicsSettings::default()
+    };
+    let held = bench_with(stiff, &robot, &layout)
+        .table_stiffness()
+        .unwrap();
+    assert!(held.pass, "{held:?}");
+}
+
 #[test]
 fn stale_manifold_impulses_do_not_inflate_grip_force() {
     // Tracked manifold points that are not solver contacts keep last step's impulse: summing them
@@ -139,6 +173,7 @@ fn violations_name_each_crossed_bound() {
         grip_force_peak_n: Some(71.0),
         max_tracking_error_rad: 0.002,
         max_hold_relative_speed_mps: Some(0.01),
+        max_table_sink_m: Some(0.0003),
         ..Default::default()
     };
     assert!(fine.violations(&bounds).is_empty());
@@ -147,8 +182,31 @@ fn violations_name_each_crossed_bound() {
         grip_force_mean_n: Some(35.0),
         max_tracking_error_rad: 0.3,
         max_hold_relative_speed_mps: Some(3.0),
+        max_table_sink_m: Some(0.05),
         ..fine.clone()
     };
     let v = bad.violations(&bounds);
-    assert_eq!(v.len(), 4, "{v:?}");
+    assert_eq!(v.len(), 5, "{v:?}");
+    assert!(v[4].contains("sank 50.0 mm into the table"), "{v:?}");
+}
+
+/// Regression: MuJoCo dropped grasp20's bottle 51 m through the table while the hand closed on its cap,
+/// and the episode was scored `slipped` (the grasped point "rose -50964.6 mm"). An object that sinks
+/// into the table is a physics fault; records written before the sink was measured carry none.
+#[test]
+fn an_object_through_the_table_is_a_sim_fault_not_a_slip() {
+    let bounds = EpisodeSettings::default().invariants;
+    let through = PhysicsInvariants {
+        max_table_sink_m: Some(50.889),
+        ..Default::default()
+    };
+    let v = through.violations(&bounds);
+    assert_eq!(v.len(), 1, "{v:?}");
+    assert!(v[0].contains("sank 50889.0 mm into the table"), "{v:?}");
+    let old: PhysicsInvariants = serde_json::from_str(
+        r#"{"max_penetration_m":0.0,"deepest_penetration":null,"grip_force_commanded_n":null,"grip_force_peak_n":null,"grip_force_mean_n":null,"max_tracking_error_rad":0.002,"max_hold_relative_speed_mps":null}"#,
+    )
+    .unwrap();
+    assert_eq!(old.max_table_sink_m, None);
+    assert!(old.violations(&bounds).is_empty());
 }

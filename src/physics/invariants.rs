@@ -49,6 +49,11 @@ pub struct InvariantBounds {
     /// (m/s). A real slip of 20 mm under gravity reaches ~0.63 m/s; faster means the contact solver
     /// is shaking the object.
     pub max_hold_relative_speed: f64,
+    /// Deepest the object's lowest point may go below the table's top (m). A resting object sinks
+    /// under 0.3 mm; rapier's soft table lets a finger press a light handle 8–14 mm into it, and MuJoCo
+    /// once dropped grasp20's bottle 51 m through it (that episode read `slipped`, "grasped point rose
+    /// -50964.6 mm"). 10 mm flags the second and the worst of the first.
+    pub max_table_sink: f64,
 }
 
 impl Default for InvariantBounds {
@@ -58,6 +63,7 @@ impl Default for InvariantBounds {
             grip_force_ratio: [0.7, 1.5],
             max_tracking_error: 0.05,
             max_hold_relative_speed: 1.0,
+            max_table_sink: 0.01,
         }
     }
 }
@@ -75,7 +81,13 @@ pub struct PhysicsInvariants {
     pub grip_force_peak_n: Option<f64>,
     pub grip_force_mean_n: Option<f64>,
     pub max_tracking_error_rad: f64,
+    /// Which arm joint lagged its command most, in which phase; `None` in records written before it
+    /// was named.
+    pub worst_tracking: Option<String>,
     pub max_hold_relative_speed_mps: Option<f64>,
+    /// Deepest the object's lowest point went below the table's top (m), sampled at 50 Hz; `None` in
+    /// records written before it was measured.
+    pub max_table_sink_m: Option<f64>,
 }
 
 impl PhysicsInvariants {
@@ -104,8 +116,10 @@ impl PhysicsInvariants {
         }
         if self.max_tracking_error_rad > bounds.max_tracking_error {
             out.push(format!(
-                "joint tracking error {:.3} rad > {:.3} rad",
-                self.max_tracking_error_rad, bounds.max_tracking_error
+                "joint tracking error {:.3} rad > {:.3} rad ({})",
+                self.max_tracking_error_rad,
+                bounds.max_tracking_error,
+                self.worst_tracking.as_deref().unwrap_or("?")
             ));
         }
         if let Some(v) = self.max_hold_relative_speed_mps {
@@ -113,6 +127,15 @@ impl PhysicsInvariants {
                 out.push(format!(
                     "object moved {v:.2} m/s relative to the hand while held (> {:.2})",
                     bounds.max_hold_relative_speed
+                ));
+            }
+        }
+        if let Some(sink) = self.max_table_sink_m {
+            if sink > bounds.max_table_sink {
+                out.push(format!(
+                    "the object sank {:.1} mm into the table (> {:.1} mm)",
+                    sink * 1e3,
+                    bounds.max_table_sink * 1e3
                 ));
             }
         }

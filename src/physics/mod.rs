@@ -44,6 +44,16 @@ pub struct PhysicsSettings {
     /// sink ~25 mm into an object while a lift still "passed"; 300 Hz / 1.0 gave 0.1–0.4 mm penetration.
     pub contact_natural_frequency: f64,
     pub contact_damping_ratio: f64,
+    /// The same for contacts with a fixed body (the table), which rapier softens separately
+    /// (`static_contact_softness`). Kept at rapier's default, 60 Hz / 10, which is soft: a 30 g box
+    /// pressed onto the table with 40 N sinks 14.1 mm (the `table stiffness` validation scene, run apart
+    /// from the others for that reason), and on grasp20 the Shadow Hand's fingers press thin handles
+    /// (toothbrush, kitchen knife, spatula) 8–11 mm into the table, the Franka's up to 14 mm, where
+    /// MuJoCo's sink at most 1.6 mm. 200 Hz / 3 sinks the box 1.3 mm (above 250 Hz the resting teapot
+    /// walks 6–28 mm in 5 s), but moved the Franka's grasp20 (oracle) from 183/200 to 168/200 with 5
+    /// more pad-into-handle penetration faults, not yet understood; README, *Known limitations*.
+    pub fixed_contact_natural_frequency: f64,
+    pub fixed_contact_damping_ratio: f64,
     /// Solver iterations per step (rapier default 4). More made no difference to holds in the box and
     /// cylinder lifts of dependencies.md, but on grasp20 (200 episodes) 4 → 8 → 12 iterations took
     /// pad-into-handle penetrations over 3 mm from 9 to 6 to 6 episodes and successes from 162 to 166
@@ -73,6 +83,8 @@ impl Default for PhysicsSettings {
             dt: 1.0 / 500.0,
             contact_natural_frequency: 300.0,
             contact_damping_ratio: 1.0,
+            fixed_contact_natural_frequency: 60.0,
+            fixed_contact_damping_ratio: 10.0,
             solver_iterations: 12,
             contact_recycling: false,
             gravity: 9.81,

@@ -79,6 +79,10 @@ impl RapierEngine {
             settings.contact_natural_frequency as f32,
             settings.contact_damping_ratio as f32,
         );
+        ip.static_contact_softness = SpringCoefficients::new(
+            settings.fixed_contact_natural_frequency as f32,
+            settings.fixed_contact_damping_ratio as f32,
+        );
         ip.num_solver_iterations = settings.solver_iterations;
         ip.contact_recycling = settings.contact_recycling;
         // One manifold per collider pair as produced by the narrow phase, so contact impulses are read

@@ -338,6 +338,49 @@ impl Bench<'_> {
         })
     }
 
+    /// A light box lying on the table (a 30 g handle) loaded onto it with 40 N, what a finger pressing
+    /// down on a handle gives: gravity ramps to 40 N / 30 g over 0.2 s and holds for 0.3 s. The table
+    /// is a fixed body, whose contacts rapier softens separately (`static_contact_softness`, 60 Hz by
+    /// default, and ours: `PhysicsSettings::fixed_contact_natural_frequency`); at that softness the box
+    /// sinks 14.1 mm, as grasp20's handles did under the fingers. 2 mm: a sixth of the thinnest library
+    /// handle (the scissors' 12 mm loops), met by the stiffest table that keeps every library object
+    /// at rest (200 Hz / 3). Not in [`Bench::all`]: the default table fails it (a known limitation).
+    pub fn table_stiffness(&self) -> Result<Check> {
+        let half = Vector3::new(0.02, 0.01, 0.005);
+        let (mass, load) = (0.03, 40.0);
+        let top = self.layout.table.top_height;
+        let scene = Scene {
+            world_from_object: Iso::translation(0.55, 0.0, top + half.z + 0.0002),
+            layout: self.layout.clone(),
+            object: box_object("pressed box", half, mass, 0.6),
+        };
+        let robot = self.mounted_robot();
+        let mut engine = self.build(&scene, &robot, &robot.home)?;
+        for _ in 0..self.steps(0.2) {
+            engine.step()?;
+        }
+        let ramp = self.steps(0.2);
+        let mut sink: f64 = 0.0;
+        for k in 0..ramp + self.steps(0.3) {
+            let g = G + (load / mass - G) * ((k + 1) as f64 / ramp as f64).min(1.0);
+            engine.set_gravity(Vector3::new(0.0, 0.0, -g));
+            engine.step()?;
+            sink = sink.max(top - (engine.object_pose().translation.z - half.z));
+        }
+        Ok(Check {
+            scene: "table stiffness",
+            case: format!(
+                "{load:.0} N on a {:.0} g box lying on the table",
+                mass * 1e3
+            ),
+            quantity: "max sink below the table's top (mm)",
+            predicted: "0".into(),
+            measured: format!("{:.3}", sink * 1e3),
+            tolerance: "< 2 mm".into(),
+            pass: sink < 0.002,
+        })
+    }
+
     /// A box dropped corner-first from 10 cm never gains mechanical energy.
     pub fn drop(&self) -> Result<Check> {
         let half = Vector3::new(0.03, 0.02, 0.025);
