@@ -785,7 +785,7 @@ impl Executor<'_> {
         (1.875 * length / self.rig.robot.control.tool_speed).max(0.6)
     }
 
-    /// The invariants measured so far; `object` names the part of the deepest penetration.
+    /// The invariants measured so far, naming the link, part and phase of the deepest penetration.
     fn invariants(&self) -> PhysicsInvariants {
         let object = self.object;
         let n = self.hold_grip.len();

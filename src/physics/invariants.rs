@@ -50,7 +50,7 @@ pub struct InvariantBounds {
     /// is shaking the object.
     pub max_hold_relative_speed: f64,
     /// Deepest the object's lowest point may go below the table's top (m). A resting object sinks
-    /// under 0.3 mm; rapier's soft table lets a finger press a light handle 8–14 mm into it, and MuJoCo
+    /// under 0.3 mm; rapier's soft table lets a grip press a light handle 8–18 mm into it, and MuJoCo
     /// once dropped grasp20's bottle 51 m through it (that episode read `slipped`, "grasped point rose
     /// -50964.6 mm"). 10 mm flags the second and the worst of the first.
     pub max_table_sink: f64,

@@ -48,7 +48,7 @@ pub struct PhysicsSettings {
     /// (`static_contact_softness`). Kept at rapier's default, 60 Hz / 10, which is soft: a 30 g box
     /// pressed onto the table with 40 N sinks 14.1 mm (the `table stiffness` validation scene, run apart
     /// from the others for that reason), and on grasp20 the Shadow Hand's fingers press thin handles
-    /// (toothbrush, kitchen knife, spatula) 8–11 mm into the table, the Franka's up to 14 mm, where
+    /// (toothbrush, kitchen knife, spatula) 8–11 mm into the table, the Franka's up to 18 mm, where
     /// MuJoCo's sink at most 1.6 mm. 200 Hz / 3 sinks the box 1.3 mm (above 250 Hz the resting teapot
     /// walks 6–28 mm in 5 s), but moved the Franka's grasp20 (oracle) from 183/200 to 168/200 with 5
     /// more pad-into-handle penetration faults, not yet understood; README, *Known limitations*.
