@@ -589,10 +589,7 @@ impl Executor<'_> {
             }
         }
         if self.steps.is_multiple_of(10) {
-            let world_from_object = self.engine.object_pose();
-            let lowest =
-                world_from_object.translation.z + self.object.lowest_z(&world_from_object.rotation);
-            self.max_table_sink = self.max_table_sink.max(self.table_height - lowest);
+            self.max_table_sink = self.max_table_sink.max(-self.object_clearance());
             for c in self.engine.robot_object_contacts() {
                 if c.depth > self.max_penetration {
                     self.max_penetration = c.depth;
@@ -806,21 +803,24 @@ impl Executor<'_> {
             grip_force_mean_n: mean(|g| g.0),
             max_tracking_error_rad: round6(self.max_tracking_error),
             worst_tracking: self.worst_tracking.map(|(j, phase)| {
-                let model = &self.rig.robot.model;
-                let joint = self
-                    .rig
-                    .robot
+                let robot = &self.rig.robot;
+                let joint = robot
                     .arm
-                    .path
-                    .iter()
-                    .filter(|&&k| model.joints[k].dof.is_some())
+                    .movable_joints(&robot.model)
                     .nth(j)
-                    .map_or("?", |&k| model.joints[k].name.as_str());
+                    .map_or("?", |joint| joint.name.as_str());
                 format!("{joint} during {phase}")
             }),
             max_hold_relative_speed_mps: self.max_hold_relative_speed.map(round6),
             max_table_sink_m: Some(round6(self.max_table_sink.max(0.0))),
         }
+    }
+
+    /// Height of the object's lowest point above the table's top (m; negative once pressed into it).
+    fn object_clearance(&self) -> f64 {
+        let world_from_object = self.engine.object_pose();
+        world_from_object.translation.z + self.object.lowest_z(&world_from_object.rotation)
+            - self.table_height
     }
 
     fn world_from_tcp(&self) -> Iso {
@@ -1018,7 +1018,6 @@ fn observe_and_grasp(
     let rig = ex.rig;
     let robot = &rig.robot;
     let motion = &settings.motion;
-    let table_height = scene.layout.table.top_height;
     ex.pause(motion.settle, |_| {})?;
     let observe_arm = robot.arm_q(&rig.observe_q);
     ex.phase = "observe";
@@ -1171,8 +1170,7 @@ fn observe_and_grasp(
     let object_end = ex.engine.object_pose();
     let trace = ExecutionTrace {
         rise_end: (object_end * grasped_point).z - (object_at_capture * grasped_point).z,
-        clearance_end: object_end.translation.z + object.aabb(&object_end.rotation).0.z
-            - table_height,
+        clearance_end: ex.object_clearance(),
         hold_slip: slip,
         approach_push: push,
         hold_contacts: contacts,

@@ -71,20 +71,19 @@ fn contact_stiffness_check_fails_with_rapier_default_softness() {
 fn table_stiffness_check_catches_the_soft_table_and_passes_a_stiff_one() {
     let layout = common::layout();
     let robot = common::panda_rig(&layout).robot;
-    let soft = PhysicsSettings {
-        fixed_contact_natural_frequency: 60.0,
-        fixed_contact_damping_ratio: 10.0,
-        ..PhysicsSettings::default()
-    };
+    let soft = PhysicsSettings::default();
+    assert_eq!(
+        (
+            soft.fixed_contact_natural_frequency,
+            soft.fixed_contact_damping_ratio
+        ),
+        (60.0, 10.0)
+    );
     let check = bench_with(soft, &robot, &layout).table_stiffness().unwrap();
     print!("{}", validate::table(std::slice::from_ref(&check)));
     assert!(
         !check.pass,
         "the table-stiffness check must catch a soft table: {check:?}"
-    );
-    assert_eq!(
-        PhysicsSettings::default().fixed_contact_natural_frequency,
-        60.0
     );
     let stiff = PhysicsSettings {
         fixed_contact_natural_frequency: 200.0,

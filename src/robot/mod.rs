@@ -339,6 +339,17 @@ impl SerialChain {
         }
     }
 
+    /// The chain's movable joints, root first: the order of its DOFs.
+    pub fn movable_joints<'a>(
+        &'a self,
+        model: &'a RobotModel,
+    ) -> impl Iterator<Item = &'a Joint> + 'a {
+        self.path
+            .iter()
+            .map(|&k| &model.joints[k])
+            .filter(|j| j.dof.is_some())
+    }
+
     pub fn ndof(&self) -> usize {
         self.dofs.len()
     }
@@ -653,10 +664,8 @@ impl Robot {
             .map_err(|(field, expected)| Error::invalid(&path, field, expected))?;
         let arm = SerialChain::new(&model, tcp_link, file.tcp.pose.to_iso());
         let chain_names: Vec<&str> = arm
-            .path
-            .iter()
-            .filter(|&&k| model.joints[k].dof.is_some())
-            .map(|&k| model.joints[k].name.as_str())
+            .movable_joints(&model)
+            .map(|j| j.name.as_str())
             .collect();
         if chain_names
             != file
