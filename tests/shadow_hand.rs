@@ -395,9 +395,9 @@ fn the_thumb_post_ends_near_its_pad_and_faces_the_fingers() {
     }
 }
 
-/// shadow-quick's scenario, the bench's still observation of the mug (placement 1) by the UR5e's
-/// camera, the oracle's mask of its handle and the hand model.
-struct MugHandleSeen {
+/// shadow-quick's scenario, a still observation of one of its objects by the UR5e's camera, the
+/// oracle's mask of a part and the hand model.
+struct PartSeen {
     scenario: partgrasp::scenario::Scenario,
     cloud: partgrasp::sensor::PointCloud,
     mask: partgrasp::segment::PartMask,
@@ -405,8 +405,13 @@ struct MugHandleSeen {
     hand: partgrasp::grasp::HandModel,
 }
 
-impl MugHandleSeen {
-    fn new() -> Self {
+impl PartSeen {
+    /// The bench's view: the mug (placement 1) and its handle.
+    fn mug_handle() -> Self {
+        Self::new("mug", "handle", 1)
+    }
+
+    fn new(object: &str, part: &str, placement: u64) -> Self {
         use partgrasp::episode::HandGeometry;
         use partgrasp::segment::{OracleSegmenter, PartSegmenter, Prompt};
         use partgrasp::sensor::IdealDepthCamera;
@@ -416,16 +421,21 @@ impl MugHandleSeen {
         )
         .unwrap();
         let (cloud, truth, camera) = scenario
-            .observe_still("ur5e_shadow", "mug", 1, &IdealDepthCamera::d415(848, 480))
+            .observe_still(
+                "ur5e_shadow",
+                object,
+                placement,
+                &IdealDepthCamera::d415(848, 480),
+            )
             .unwrap();
-        let mask = OracleSegmenter::new(&scenario.objects["mug"], &truth)
-            .segment(&cloud, &Prompt::parse("handle").unwrap())
+        let mask = OracleSegmenter::new(&scenario.objects[object], &truth)
+            .segment(&cloud, &Prompt::parse(part).unwrap())
             .unwrap();
         let HandGeometry::Dexterous(hand) = &scenario.rigs["ur5e_shadow"].hand else {
             panic!("the UR5e carries a dexterous hand");
         };
         let hand = hand.as_ref().clone();
-        MugHandleSeen {
+        PartSeen {
             scenario,
             cloud,
             mask,
@@ -453,7 +463,7 @@ impl MugHandleSeen {
 fn a_steep_grip_axis_ranks_after_a_level_one() {
     use partgrasp::grasp::{DexterousGenerator, GraspGenerator};
 
-    let seen = MugHandleSeen::new();
+    let seen = PartSeen::mug_handle();
     let (s, hand, request) = (&seen.scenario, &seen.hand, seen.request());
     let steepness = |w_level: f64| -> Vec<f64> {
         let mut settings = s.settings.dexterous.clone();
@@ -481,6 +491,73 @@ fn a_steep_grip_axis_ranks_after_a_level_one() {
     );
 }
 
+/// How far a tripod's three pads are from pushing a round knob evenly from all sides: the length of
+/// the mean of the horizontal unit vectors from each pad towards the knob's axis (0: balanced, 1: all
+/// from one side). The axis is the middle of the knob's visible top face.
+fn knob_push_imbalance(seen: &PartSeen, candidate: &partgrasp::grasp::GraspCandidate) -> f64 {
+    let knob: Vec<_> = seen
+        .cloud
+        .points
+        .iter()
+        .zip(&seen.mask.mask)
+        .filter(|(_, &m)| m)
+        .map(|(p, _)| *p)
+        .collect();
+    let top = knob.iter().map(|p| p.z).fold(f64::NEG_INFINITY, f64::max);
+    let top_face: Vec<_> = knob.iter().filter(|p| p.z > top - 0.002).collect();
+    let axis = top_face.iter().map(|p| p.coords).sum::<Vector3<f64>>() / top_face.len() as f64;
+    let hand_grasp = candidate.hand.as_ref().expect("a dexterous candidate");
+    let preshape = seen
+        .hand
+        .hand
+        .preshapes
+        .iter()
+        .find(|p| p.name == hand_grasp.preshape)
+        .expect("the candidate's pre-shape");
+    let poses = seen.hand.tcp_from_links(&hand_grasp.grasp);
+    let push: Vector3<f64> = preshape
+        .fingers
+        .iter()
+        .map(|&f| {
+            let pad = candidate.world_from_tcp * seen.hand.pad(f, &poses).0;
+            Vector3::new(axis.x - pad.x, axis.y - pad.y, 0.0).normalize()
+        })
+        .sum();
+    push.norm() / preshape.fingers.len() as f64
+}
+
+/// Regression: on the pot lid's knob the first-ranked tripod put the thumb 50° round the knob from
+/// opposite the fingers (measured in rapier: the three contact normals summed to 15 N sideways, which
+/// the lid's friction on the table held until the lift, when the knob slid out of the grip). The
+/// force-closure term summed the pads' own normals, which cancel for any grip with the same closure;
+/// it now sums the knob's surface normals where the pads touch it.
+#[test]
+fn a_tripod_on_a_round_knob_pushes_it_from_opposite_sides() {
+    use partgrasp::grasp::{DexterousGenerator, GraspGenerator};
+
+    let seen = PartSeen::new("pot_lid", "knob", 0);
+    let request = seen.request();
+    let imbalance = |surface_force_closure: bool| {
+        let mut settings = seen.scenario.settings.dexterous.clone();
+        settings.surface_force_closure = surface_force_closure;
+        let candidates = DexterousGenerator::new(seen.hand.clone(), settings).generate(&request);
+        let best = candidates.first().expect("a candidate");
+        assert_eq!(
+            best.hand.as_ref().map(|h| h.preshape.as_str()),
+            Some("tripod")
+        );
+        knob_push_imbalance(&seen, best)
+    };
+    let (with_surface_normals, with_pad_normals) = (imbalance(true), imbalance(false));
+    eprintln!(
+        "imbalance: surface normals {with_surface_normals:.3}, pad normals {with_pad_normals:.3}"
+    );
+    assert!(
+        with_surface_normals < 0.25 && with_surface_normals < with_pad_normals,
+        "surface normals {with_surface_normals:.3}, pad normals {with_pad_normals:.3}"
+    );
+}
+
 /// shadow-quick's scenario and its episode with `object`.
 fn shadow_quick_episode(
     object: &str,
@@ -503,16 +580,23 @@ fn shadow_quick_episode(
 
 /// Regression: the hammer's first-ranked grip (shadow-quick's episode, placement 0) puts the arm
 /// through the table on every IK branch within 2.5 rad per joint of the observation pose; none of the
-/// other 15 candidates planned either, and the episode ended `collision`. The planner now also takes
-/// branches up to 3.5 rad away (`[settings.motion] max_branch_change`): the move to the pregrasp is a
-/// longer swing, and the first-ranked grip is the one executed.
+/// other candidates planned either, and the episode ended `collision` (since the completed part,
+/// `unreachable`: the last candidate tried is out of reach). The planner now also takes branches up to
+/// 3.5 rad away (`[settings.motion] max_branch_change`): the move to the pregrasp is a longer swing,
+/// and the first-ranked grip is the one executed.
 #[test]
 fn a_far_ik_branch_reaches_the_first_ranked_grip() {
     use partgrasp::score::FailureReason;
     let (mut s, spec) = shadow_quick_episode("hammer");
     s.settings.motion.max_branch_change = 2.5;
     let near = s.run_one(&spec);
-    assert_eq!(near.failure, Some(FailureReason::Collision), "{near:?}");
+    assert!(
+        matches!(
+            near.failure,
+            Some(FailureReason::Collision | FailureReason::Unreachable)
+        ) && near.grasp_rank.is_none(),
+        "{near:?}"
+    );
     s.settings.motion.max_branch_change = 3.5;
     let far = s.run_one(&spec);
     assert_eq!(far.grasp_rank, Some(0), "{far:?}");
@@ -531,7 +615,7 @@ fn a_far_ik_branch_reaches_the_first_ranked_grip() {
 fn the_fallback_pass_tries_only_what_the_first_did_not() {
     use partgrasp::grasp::{DexterousGenerator, GraspGenerator};
 
-    let seen = MugHandleSeen::new();
+    let seen = PartSeen::mug_handle();
     let (s, hand, request) = (&seen.scenario, &seen.hand, seen.request());
     let generator = |twists: Vec<f64>| {
         let mut settings = s.settings.dexterous.clone();
@@ -559,18 +643,47 @@ fn the_fallback_pass_tries_only_what_the_first_did_not() {
     assert!(without.generate_fallback(&request).is_empty());
 }
 
+/// shadow-quick's episode with `object` moved to grasp20's `placement` (`{part} of a {object}`):
+/// shadow-quick is grasp20's scenario for this robot, with the same seed and settings, so only the
+/// placement and the seeds derived from it differ.
+fn grasp20_episode(
+    object: &str,
+    placement: usize,
+) -> (
+    partgrasp::scenario::Scenario,
+    partgrasp::episode::EpisodeSpec,
+) {
+    use partgrasp::scenario::derive_seed;
+    let (s, mut spec) = shadow_quick_episode(object);
+    let (seed, p) = ("20261214", placement.to_string());
+    spec.placement = placement;
+    spec.placement_seed = derive_seed(&[seed, object, &p]);
+    spec.seed = derive_seed(&[seed, object, &spec.robot, &p, spec.prompt_form.label()]);
+    spec.episode_id = spec.episode_id.replace("-p0", &format!("-p{placement}"));
+    (s, spec)
+}
+
 /// Regression: shadow-quick's mug episode (placement 0) had candidates, and every one of them put the
 /// arm through the table or out of reach: the episode ended `collision`. The fallback pass's grips,
 /// twisted 1.0 and 1.4 rad about the approach, put the wrist elsewhere, and one of them is executed.
+/// Since the completed part the mug's first pass plans; grasp20's hammer at placement 4 (seeds checked
+/// against that run's record) is such an episode now.
 #[test]
 fn grips_out_of_reach_fall_back_to_twisted_ones() {
     use partgrasp::score::FailureReason;
-    let (mut s, spec) = shadow_quick_episode("mug");
+    let (mut s, spec) = grasp20_episode("hammer", 4);
+    assert_eq!(
+        (spec.placement_seed, spec.seed),
+        (12463429866501546602, 6164490302687840158),
+        "not grasp20's episode"
+    );
     let twists = std::mem::take(&mut s.settings.dexterous.fallback_twists);
     let first_only = s.run_one(&spec);
-    assert_eq!(
-        first_only.failure,
-        Some(FailureReason::Collision),
+    assert!(
+        matches!(
+            first_only.failure,
+            Some(FailureReason::Collision | FailureReason::Unreachable)
+        ) && first_only.grasp_rank.is_none(),
         "{first_only:?}"
     );
     s.settings.dexterous.fallback_twists = twists;

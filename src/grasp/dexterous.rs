@@ -17,8 +17,12 @@
 //!    a level bar, `pinch` for thin or small parts; the first `preshapes` that apply are tried.
 //! 4. **Refinement** starts at the closure whose pad aperture is the part's observed width and
 //!    minimizes an energy in the spirit of DexGraspNet (Wang et al., ICRA 2023): contact distance of
-//!    each closing finger's pad to the part's points, a force-closure term (the pad normals should
-//!    cancel), hand–cloud penetration (all observed points, not only the part's) and table penetration.
+//!    each closing finger's pad to the part's points, a force-closure term (the part's surface
+//!    normals where the pads touch should cancel), the pads' misalignment with those surfaces,
+//!    hand–cloud penetration (all observed points, not only the part's) and table penetration. The
+//!    contact terms see the part completed by mirroring its visible side (Bohg et al. 2011): one view
+//!    shows only a part's top and near side, and a pad closing on the hidden side would otherwise
+//!    be pulled onto the visible top.
 //!    The variables are each closing finger's closure along its pre-shape, kept in [0, 1] so the joints
 //!    stay within the pre-shape's range (validated against the URDF limits), and a small palm offset and
 //!    twist; a seeded coordinate search minimizes it (no gradients: the hand model is parry shapes). Inside the search only the palm and fingers are checked against the cloud.
@@ -73,6 +77,9 @@ pub struct DexterousSettings {
     pub w_distance: f64,
     pub w_force_closure: f64,
     pub w_penetration: f64,
+    /// Weight of each pad's misalignment with the surface it touches: (1 + pad normal · surface
+    /// normal) / 2, 0 when the pad faces the surface squarely, 1 when it is square to it.
+    pub w_alignment: f64,
     /// Ranking penalty per metre between the grasp centre and the observed object's centroid (the
     /// lever arm gravity turns the part with).
     pub w_torque: f64,
@@ -98,6 +105,12 @@ pub struct DexterousSettings {
     /// tangentially 0.45 m out, an untwisted grip puts the flange inside the UR5e's inner workspace or
     /// beyond its reach.
     pub fallback_twists: Vec<f64>,
+    /// Measure the pads' contact distances to the part completed by mirroring its visible side
+    /// ([`complete_by_symmetry`]) rather than to the visible points alone.
+    pub symmetry_completion: bool,
+    /// The force-closure term sums the part's estimated surface normals at the pads' nearest points
+    /// (DexGraspNet's), not the pads' own normals.
+    pub surface_force_closure: bool,
 }
 
 impl Default for DexterousSettings {
@@ -113,6 +126,7 @@ impl Default for DexterousSettings {
             w_distance: 1.0 / (0.005 * 0.005),
             w_force_closure: 10.0,
             w_penetration: 1.0 / (0.002 * 0.002),
+            w_alignment: 4.0,
             w_torque: 300.0,
             w_level: 20.0,
             end_margin: 0.02,
@@ -122,6 +136,8 @@ impl Default for DexterousSettings {
             twists: vec![0.0, 0.6, -0.6],
             fallback_approaches: 2,
             fallback_twists: vec![1.0, -1.0, 1.4, -1.4],
+            symmetry_completion: true,
+            surface_force_closure: true,
         }
     }
 }
@@ -308,12 +324,52 @@ fn span_along<'p>(
         })
 }
 
+/// The part's points and their mirror images through the vertical plane across the line of sight at
+/// the middle of the part's extent along it (Bohg et al., "Mind the gap — robotic grasping under
+/// incomplete observation", ICRA 2011: most household parts are symmetric about such a plane). One
+/// view sees a part's top and near side; without the far side, the pad that closes there finds no
+/// point near it and the refinement pulls it up onto the visible top (a thumb on a knob's top rim).
+fn complete_by_symmetry(
+    part: &[Point3<f64>],
+    normals: &[Vector3<f64>],
+    viewpoint: &Point3<f64>,
+) -> (Vec<Point3<f64>>, Vec<Vector3<f64>>) {
+    let n = part.len().max(1) as f64;
+    let mean = Point3::from(part.iter().map(|p| p.coords).sum::<Vector3<f64>>() / n);
+    let sight = mean - viewpoint;
+    let Some(across) = Vector3::new(sight.x, sight.y, 0.0).try_normalize(1e-6) else {
+        // Seen from straight above: no side is hidden.
+        return (part.to_vec(), normals.to_vec());
+    };
+    let (lo, hi) = span_along(part, &Point3::origin(), &across);
+    let middle = (lo + hi) / 2.0;
+    let points = part
+        .iter()
+        .copied()
+        .chain(
+            part.iter()
+                .map(|p| p - across * (2.0 * (p.coords.dot(&across) - middle))),
+        )
+        .collect();
+    let normals = normals
+        .iter()
+        .copied()
+        .chain(normals.iter().map(|n| n - across * (2.0 * n.dot(&across))))
+        .collect();
+    (points, normals)
+}
+
 /// The scene as the generator sees it.
 struct Observed<'a> {
     cloud: &'a [Point3<f64>],
     cloud_grid: VoxelGrid,
     part: Vec<Point3<f64>>,
-    part_grid: VoxelGrid,
+    /// The part's points with its occluded far side filled in by mirroring (see
+    /// [`complete_by_symmetry`]): the pads' contact distances are measured to these.
+    contact_part: Vec<Point3<f64>>,
+    /// The estimated outward surface normal at each of `contact_part`.
+    contact_normals: Vec<Vector3<f64>>,
+    contact_grid: VoxelGrid,
     table_height: f64,
 }
 
@@ -446,17 +502,34 @@ impl DexterousGenerator {
                 });
         }
         let mut distance = 0.0;
+        let mut misalignment = 0.0;
         let mut normals = Vector3::zeros();
         if with_contacts {
             for &f in &p.fingers {
                 let (pad, n) = self.hand.pad(f, &poses);
                 let pad = world_from_tcp * pad;
                 let mut nearest = 0.03f64;
-                seen.part_grid.for_each_within(&seen.part, &pad, 0.03, |i| {
-                    nearest = nearest.min((seen.part[i] - pad).norm());
-                });
+                let mut nearest_at = None;
+                seen.contact_grid
+                    .for_each_within(&seen.contact_part, &pad, 0.03, |i| {
+                        let d = (seen.contact_part[i] - pad).norm();
+                        if d < nearest {
+                            nearest = d;
+                            nearest_at = Some(i);
+                        }
+                    });
                 distance += nearest * nearest;
-                normals += world_from_tcp.rotation * n;
+                let n = world_from_tcp.rotation * n;
+                // Force closure with the part's surface normals where the pads touch it: a pad
+                // pressing obliquely on a round knob pushes along the knob's radius, not its own normal.
+                normals += match nearest_at {
+                    Some(i) if s.surface_force_closure => -seen.contact_normals[i],
+                    _ => n,
+                };
+                // The pad should face the surface it touches: on a knob's top rim the nearest points
+                // face up while the pad faces sideways, and the contact slides off the edge.
+                misalignment +=
+                    nearest_at.map_or(1.0, |i| (1.0 + n.dot(&seen.contact_normals[i])) / 2.0);
                 if nearest <= s.contact_tolerance {
                     if hand.fingers[f].thumb {
                         e.thumbs_on_part += 1;
@@ -467,6 +540,7 @@ impl DexterousGenerator {
             }
         }
         e.total = s.w_distance * distance
+            + s.w_alignment * misalignment
             + s.w_force_closure * normals.norm_squared() / p.fingers.len().max(1) as f64
             + s.w_penetration * pen_sum
             + s.w_penetration * e.table.max(0.0).powi(2) * 10.0;
@@ -576,11 +650,18 @@ impl DexterousGenerator {
         // Penetration is checked against the cloud thinned to one point per 5 mm voxel: the hand's
         // smallest shape (a 9 mm capsule) still meets every surface, at a fraction of the points.
         let thinned = VoxelGrid::thin(cloud, 0.005);
+        let (contact_part, contact_normals) = if s.symmetry_completion {
+            complete_by_symmetry(&part, &normals, &request.viewpoint)
+        } else {
+            (part.clone(), normals.clone())
+        };
         let seen = Observed {
             cloud: &thinned,
             cloud_grid: VoxelGrid::new(&thinned, 0.02),
-            part_grid,
             part,
+            contact_grid: VoxelGrid::new(&contact_part, s.normal_radius),
+            contact_part,
+            contact_normals,
             table_height: request.table_height,
         };
         let mut rng = ChaCha8Rng::seed_from_u64(request.seed ^ 0xD3C7_E20A);
@@ -845,5 +926,77 @@ impl DexterousGenerator {
         out.sort_by(|a, b| b.score.total_cmp(&a.score));
         out.truncate(s.max_candidates);
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// What a camera 0.5 m to the -x side and above sees of a 32 mm knob (16 mm radius, 10–30 mm
+    /// high, centred at x = 0.5): its top and the half of its side that faces the camera.
+    fn visible_knob() -> (Vec<Point3<f64>>, Vec<Vector3<f64>>, Point3<f64>) {
+        let (centre, radius) = (Point3::new(0.5, 0.0, 0.0), 0.016);
+        let (mut points, mut normals) = (Vec::new(), Vec::new());
+        for k in 0..72 {
+            let a = std::f64::consts::TAU * k as f64 / 72.0;
+            let radial = Vector3::new(a.cos(), a.sin(), 0.0);
+            for r in [0.004, 0.008, 0.012, 0.016] {
+                points.push(centre + radial * r + Vector3::z() * 0.03);
+                normals.push(Vector3::z());
+            }
+            if radial.x < 0.0 {
+                for z in [0.01, 0.015, 0.02, 0.025] {
+                    points.push(centre + radial * radius + Vector3::z() * z);
+                    normals.push(radial);
+                }
+            }
+        }
+        (points, normals, Point3::new(0.0, 0.0, 0.5))
+    }
+
+    #[test]
+    fn symmetry_completion_fills_in_the_far_side_of_a_knob() {
+        let (points, normals, viewpoint) = visible_knob();
+        let far_side =
+            |pts: &[Point3<f64>]| pts.iter().filter(|p| p.x > 0.51 && p.z < 0.029).count();
+        assert_eq!(
+            far_side(&points),
+            0,
+            "the test's view already sees the far side"
+        );
+        let (completed, completed_normals) = complete_by_symmetry(&points, &normals, &viewpoint);
+        assert_eq!(completed.len(), 2 * points.len());
+        assert!(
+            far_side(&completed) >= 20,
+            "{} far-side points",
+            far_side(&completed)
+        );
+        for (p, n) in completed.iter().zip(&completed_normals) {
+            let radial = Vector3::new(p.x - 0.5, p.y, 0.0);
+            if p.z < 0.029 {
+                // A side point: on the knob's surface, its normal pointing out of it.
+                assert!(
+                    (radial.norm() - 0.016).abs() < 1e-9,
+                    "{p:?} is off the knob's side"
+                );
+                assert!(
+                    n.dot(&radial.normalize()) > 0.999,
+                    "{p:?}: normal {n:?} not outward"
+                );
+            } else {
+                assert!(radial.norm() <= 0.016 + 1e-9 && (n.z - 1.0).abs() < 1e-9);
+            }
+        }
+    }
+
+    #[test]
+    fn symmetry_completion_of_a_part_seen_from_straight_above_adds_nothing() {
+        let (points, normals, _) = visible_knob();
+        let n = points.len() as f64;
+        let mean = Point3::from(points.iter().map(|p| p.coords).sum::<Vector3<f64>>() / n);
+        let above = Point3::new(mean.x, mean.y, 0.6);
+        let (completed, _) = complete_by_symmetry(&points, &normals, &above);
+        assert_eq!(completed, points);
     }
 }
