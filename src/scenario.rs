@@ -134,6 +134,22 @@ pub fn derive_seed(parts: &[&str]) -> u64 {
     xxh3_64(parts.join("\0").as_bytes())
 }
 
+/// An episode's (placement seed, episode seed) from the scenario's seed: the placement seed is shared
+/// by every robot and prompt form of the same object and placement.
+pub fn episode_seeds(
+    scenario_seed: u64,
+    object: &str,
+    robot: &str,
+    placement: usize,
+    form: PromptForm,
+) -> (u64, u64) {
+    let (seed, p) = (scenario_seed.to_string(), placement.to_string());
+    (
+        derive_seed(&[&seed, object, &p]),
+        derive_seed(&[&seed, object, robot, &p, form.label()]),
+    )
+}
+
 impl Scenario {
     pub fn load(path: &Path) -> Result<Self> {
         let mut scenario = Self::load_inner(path)?;
@@ -263,16 +279,13 @@ impl Scenario {
             );
         }
         let mut specs = Vec::new();
-        let seed = file.seed.to_string();
         for entry in &file.objects {
             let object = &objects[&entry.name];
             for robot in file.robots.iter().filter(|r| rigs.contains_key(*r)) {
                 for form in &file.prompt_forms {
                     for placement in 0..file.placements {
-                        let p = placement.to_string();
-                        let placement_seed = derive_seed(&[&seed, &entry.name, &p]);
-                        let episode_seed =
-                            derive_seed(&[&seed, &entry.name, robot, &p, form.label()]);
+                        let (placement_seed, episode_seed) =
+                            episode_seeds(file.seed, &entry.name, robot, placement, *form);
                         specs.push(EpisodeSpec {
                             episode_id: format!(
                                 "{}-{}-{}-{}-p{}",

@@ -578,6 +578,15 @@ fn shadow_quick_episode(
     (s, spec)
 }
 
+/// The episode executed no grip: every candidate was out of reach or put the arm through the table.
+fn no_grip_planned(record: &partgrasp::episode::EpisodeRecord) -> bool {
+    use partgrasp::score::FailureReason;
+    matches!(
+        record.failure,
+        Some(FailureReason::Collision | FailureReason::Unreachable)
+    ) && record.grasp_rank.is_none()
+}
+
 /// Regression: the hammer's first-ranked grip (shadow-quick's episode, placement 0) puts the arm
 /// through the table on every IK branch within 2.5 rad per joint of the observation pose; none of the
 /// other candidates planned either, and the episode ended `collision` (since the completed part,
@@ -590,13 +599,7 @@ fn a_far_ik_branch_reaches_the_first_ranked_grip() {
     let (mut s, spec) = shadow_quick_episode("hammer");
     s.settings.motion.max_branch_change = 2.5;
     let near = s.run_one(&spec);
-    assert!(
-        matches!(
-            near.failure,
-            Some(FailureReason::Collision | FailureReason::Unreachable)
-        ) && near.grasp_rank.is_none(),
-        "{near:?}"
-    );
+    assert!(no_grip_planned(&near), "{near:?}");
     s.settings.motion.max_branch_change = 3.5;
     let far = s.run_one(&spec);
     assert_eq!(far.grasp_rank, Some(0), "{far:?}");
@@ -653,12 +656,15 @@ fn grasp20_episode(
     partgrasp::scenario::Scenario,
     partgrasp::episode::EpisodeSpec,
 ) {
-    use partgrasp::scenario::derive_seed;
     let (s, mut spec) = shadow_quick_episode(object);
-    let (seed, p) = ("20261214", placement.to_string());
     spec.placement = placement;
-    spec.placement_seed = derive_seed(&[seed, object, &p]);
-    spec.seed = derive_seed(&[seed, object, &spec.robot, &p, spec.prompt_form.label()]);
+    (spec.placement_seed, spec.seed) = partgrasp::scenario::episode_seeds(
+        s.seed,
+        object,
+        &spec.robot,
+        placement,
+        spec.prompt_form,
+    );
     spec.episode_id = spec.episode_id.replace("-p0", &format!("-p{placement}"));
     (s, spec)
 }
@@ -679,13 +685,7 @@ fn grips_out_of_reach_fall_back_to_twisted_ones() {
     );
     let twists = std::mem::take(&mut s.settings.dexterous.fallback_twists);
     let first_only = s.run_one(&spec);
-    assert!(
-        matches!(
-            first_only.failure,
-            Some(FailureReason::Collision | FailureReason::Unreachable)
-        ) && first_only.grasp_rank.is_none(),
-        "{first_only:?}"
-    );
+    assert!(no_grip_planned(&first_only), "{first_only:?}");
     s.settings.dexterous.fallback_twists = twists;
     let with_fallback = s.run_one(&spec);
     let rank = with_fallback.grasp_rank.expect("a grip is executed");

@@ -329,13 +329,13 @@ fn span_along<'p>(
 /// incomplete observation", ICRA 2011: most household parts are symmetric about such a plane). One
 /// view sees a part's top and near side; without the far side, the pad that closes there finds no
 /// point near it and the refinement pulls it up onto the visible top (a thumb on a knob's top rim).
+/// `mean` is the part points' centroid ([`PartGeometry::mean`]).
 fn complete_by_symmetry(
     part: &[Point3<f64>],
     normals: &[Vector3<f64>],
+    mean: &Point3<f64>,
     viewpoint: &Point3<f64>,
 ) -> (Vec<Point3<f64>>, Vec<Vector3<f64>>) {
-    let n = part.len().max(1) as f64;
-    let mean = Point3::from(part.iter().map(|p| p.coords).sum::<Vector3<f64>>() / n);
     let sight = mean - viewpoint;
     let Some(across) = Vector3::new(sight.x, sight.y, 0.0).try_normalize(1e-6) else {
         // Seen from straight above: no side is hidden.
@@ -651,7 +651,7 @@ impl DexterousGenerator {
         // smallest shape (a 9 mm capsule) still meets every surface, at a fraction of the points.
         let thinned = VoxelGrid::thin(cloud, 0.005);
         let (contact_part, contact_normals) = if s.symmetry_completion {
-            complete_by_symmetry(&part, &normals, &request.viewpoint)
+            complete_by_symmetry(&part, &normals, &geometry.mean, &request.viewpoint)
         } else {
             (part.clone(), normals.clone())
         };
@@ -965,7 +965,9 @@ mod tests {
             0,
             "the test's view already sees the far side"
         );
-        let (completed, completed_normals) = complete_by_symmetry(&points, &normals, &viewpoint);
+        let mean = part_geometry(&points).mean;
+        let (completed, completed_normals) =
+            complete_by_symmetry(&points, &normals, &mean, &viewpoint);
         assert_eq!(completed.len(), 2 * points.len());
         assert!(
             far_side(&completed) >= 20,
@@ -993,10 +995,9 @@ mod tests {
     #[test]
     fn symmetry_completion_of_a_part_seen_from_straight_above_adds_nothing() {
         let (points, normals, _) = visible_knob();
-        let n = points.len() as f64;
-        let mean = Point3::from(points.iter().map(|p| p.coords).sum::<Vector3<f64>>() / n);
+        let mean = part_geometry(&points).mean;
         let above = Point3::new(mean.x, mean.y, 0.6);
-        let (completed, _) = complete_by_symmetry(&points, &normals, &above);
+        let (completed, _) = complete_by_symmetry(&points, &normals, &mean, &above);
         assert_eq!(completed, points);
     }
 }
