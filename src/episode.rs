@@ -78,6 +78,12 @@ pub struct MotionSettings {
     /// only on a branch that turns a joint 2.5–3.5 rad from the observation pose (the UR5e's joints
     /// turn ±2π), and the longer swing to the pregrasp costs seconds, not the grasp.
     pub max_branch_change: f64,
+    /// Height (m) above the pregrasp of the via point that the move to the pregrasp goes through when
+    /// the straight joint-space move would sweep the arm or hand through the table. The transit was
+    /// not checked before: on grasp20 the UR5e swung the hand up to 74 mm (link bounding boxes) below
+    /// the table top on its way from the observation pose to a low side pregrasp, and the blocked wrist
+    /// read as a tracking fault (`joint4 during pregrasp`).
+    pub transit_rise: f64,
 }
 
 impl Default for MotionSettings {
@@ -93,6 +99,7 @@ impl Default for MotionSettings {
             max_candidates: 16,
             waypoint_spacing: 0.01,
             max_branch_change: 3.5,
+            transit_rise: 0.15,
         }
     }
 }
@@ -319,6 +326,9 @@ fn ms(t: Instant) -> f64 {
 /// hand's configurations (full joint vectors; arm entries unused).
 #[derive(Debug, Clone)]
 pub struct GraspPlan {
+    /// Arm configurations the move from the observation pose passes through before the pregrasp
+    /// (empty when the straight joint-space move clears the table).
+    pub transit: Vec<Vec<f64>>,
     pub pregrasp: Vec<f64>,
     pub approach: Vec<Vec<f64>>,
     pub lift: Vec<Vec<f64>>,
@@ -370,6 +380,80 @@ fn line_ik(
         out.push(q.clone());
     }
     Ok(out)
+}
+
+/// Lowest table clearance (m, [`table_clearance`]) along the joint-space straight line `from` → `to`,
+/// sampled every 0.02 rad of the largest joint change, with the hand at each of `hands` (the move
+/// ramps it from one to the other).
+fn transit_clearance(
+    robot: &Robot,
+    from: &[f64],
+    to: &[f64],
+    hands: [&[f64]; 2],
+    table_height: f64,
+) -> f64 {
+    let span = from
+        .iter()
+        .zip(to)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    let samples = (span / 0.02).ceil().max(1.0) as usize;
+    let mut lowest = f64::INFINITY;
+    for i in 0..=samples {
+        let t = i as f64 / samples as f64;
+        let q: Vec<f64> = from.iter().zip(to).map(|(a, b)| a + (b - a) * t).collect();
+        for hand in hands {
+            lowest = lowest.min(table_clearance(robot, &q, hand, table_height));
+        }
+    }
+    lowest
+}
+
+/// The waypoints between `start` and `pregrasp` (none when the straight joint-space move clears the
+/// table), else one via point `motion.transit_rise` above the pregrasp pose `pre` (base frame), on
+/// the IK branch nearest the pregrasp.
+#[allow(clippy::too_many_arguments)]
+fn plan_transit(
+    robot: &Robot,
+    ik: &dyn InverseKinematics,
+    start: &[f64],
+    pregrasp: &[f64],
+    pre: &Iso,
+    hands: [&[f64]; 2],
+    table_height: f64,
+    motion: &MotionSettings,
+    rng: u64,
+) -> std::result::Result<Vec<Vec<f64>>, PlanError> {
+    const MIN_CLEARANCE: f64 = 0.002;
+    let direct = transit_clearance(robot, start, pregrasp, hands, table_height);
+    if direct >= MIN_CLEARANCE {
+        return Ok(Vec::new());
+    }
+    let world_up = robot.world_from_base.inverse().rotation * Vector3::z();
+    let via_pose = Iso::from_parts(
+        (pre.translation.vector + world_up * motion.transit_rise).into(),
+        pre.rotation,
+    );
+    let collision = |clearance: f64| {
+        PlanError::Collision(format!(
+            "the move to the pregrasp passes {:.1} mm from the table",
+            clearance * 1e3
+        ))
+    };
+    let branches = ik
+        .solve_branches(&robot.model, &robot.arm, &via_pose, pregrasp, rng)
+        .map_err(|_| collision(direct))?;
+    let via = branches
+        .into_iter()
+        .next()
+        .ok_or_else(|| collision(direct))?;
+    let via_clearance = transit_clearance(robot, start, &via, hands, table_height).min(
+        transit_clearance(robot, &via, pregrasp, [hands[1], hands[1]], table_height),
+    );
+    if via_clearance < MIN_CLEARANCE {
+        return Err(collision(direct.max(via_clearance)));
+    }
+    Ok(vec![via])
 }
 
 /// Lowest point of the robot's links (except the base group) over the table top (m).
@@ -504,6 +588,23 @@ fn plan_grasp(
                 ));
                 continue;
             }
+            let transit = match plan_transit(
+                robot,
+                ik,
+                &seed,
+                &pregrasp,
+                &pre,
+                [&robot.open_hand(), &open_hand],
+                table_height,
+                motion,
+                rng + 700,
+            ) {
+                Ok(w) => w,
+                Err(e) => {
+                    last_err = e;
+                    continue;
+                }
+            };
             let dist: f64 = pregrasp
                 .iter()
                 .zip(&seed)
@@ -512,6 +613,7 @@ fn plan_grasp(
             plans.push((
                 dist,
                 GraspPlan {
+                    transit,
                     pregrasp,
                     approach: approach_q,
                     lift: lift_q,
@@ -767,15 +869,24 @@ impl Executor<'_> {
 
     /// A joint-space move to `target`, timed so the peak joint speed stays under the limit.
     fn move_to(&mut self, target: &[f64], fingers: Fingers) -> Result<()> {
-        let from = self.arm_cmd.clone();
-        let span = from
-            .iter()
-            .zip(target)
-            .map(|(a, b)| (a - b).abs())
+        self.move_through(&[], target, fingers)
+    }
+
+    /// A joint-space move through `via` to `target`, timed so the peak joint speed stays under the
+    /// limit.
+    fn move_through(&mut self, via: &[Vec<f64>], target: &[f64], fingers: Fingers) -> Result<()> {
+        let mut waypoints = vec![self.arm_cmd.clone()];
+        waypoints.extend(via.iter().cloned());
+        waypoints.push(target.to_vec());
+        // `follow` gives every segment the same share of the path parameter, so the longest segment
+        // sets the peak speed; a minimum-jerk profile peaks at 1.875 · span / T.
+        let segments = (waypoints.len() - 1) as f64;
+        let span = waypoints
+            .windows(2)
+            .flat_map(|w| w[0].iter().zip(&w[1]).map(|(a, b)| (a - b).abs()))
             .fold(0.0, f64::max);
-        // Minimum-jerk peak speed is 1.875 · span / T.
-        let duration = (1.875 * span / self.rig.robot.control.max_joint_speed).max(0.6);
-        self.follow(&[from, target.to_vec()], duration, fingers, |_| {})
+        let duration = (1.875 * segments * span / self.rig.robot.control.max_joint_speed).max(0.6);
+        self.follow(&waypoints, duration, fingers, |_| {})
     }
 
     fn tool_duration(&self, length: f64) -> f64 {
@@ -1058,7 +1169,8 @@ fn observe_and_grasp(
     let t = Instant::now();
     ex.phase = "pregrasp";
     let from = ex.hand_cmd.clone();
-    ex.move_to(
+    ex.move_through(
+        &plan.transit,
         &plan.pregrasp,
         Fingers::Ramp {
             from: &from,
@@ -1196,16 +1308,26 @@ fn observe_and_grasp(
     if let Some(reason) = verdict.failure {
         let detail = match reason {
             FailureReason::WrongPart => {
-                let names: std::collections::BTreeSet<&str> = trace
-                    .hold_contacts
-                    .iter()
-                    .filter(|c| c.part != target_part)
-                    .map(|c| object.parts[c.part].name.as_str())
+                // Each other part touched, with the robot links that touched it: which finger
+                // strayed is what a failed grasp's reader looks for first.
+                let mut touched: std::collections::BTreeMap<&str, std::collections::BTreeSet<&str>> =
+                    Default::default();
+                for c in trace.hold_contacts.iter().filter(|c| c.part != target_part) {
+                    touched
+                        .entry(object.parts[c.part].name.as_str())
+                        .or_default()
+                        .insert(robot.model.links[c.robot_link].name.as_str());
+                }
+                let parts: Vec<String> = touched
+                    .into_iter()
+                    .map(|(part, links)| {
+                        format!(
+                            "{part} ({})",
+                            links.into_iter().collect::<Vec<_>>().join(", ")
+                        )
+                    })
                     .collect();
-                format!(
-                    "contacts on {}",
-                    names.into_iter().collect::<Vec<_>>().join(", ")
-                )
+                format!("contacts on {}", parts.join(", "))
             }
             FailureReason::Collision => format!("approach pushed the object {:.1} mm", push * 1e3),
             _ => format!(

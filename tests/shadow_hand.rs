@@ -558,6 +558,78 @@ fn a_tripod_on_a_round_knob_pushes_it_from_opposite_sides() {
     );
 }
 
+/// Regression: grasp20's teapot at placement 4 (`{part} of a {object}`) ended a `sim_fault`, the
+/// UR5e's wrist 1 lagging its command by 0.057 rad (limit 0.05) on the swing from the observation
+/// pose to the pregrasp: the straight joint-space move, which nothing checked, took the hand through
+/// the table. The planner now checks that move and goes over the table through a via point above the
+/// pregrasp when it would not clear it.
+#[test]
+fn the_swing_to_the_pregrasp_goes_over_the_table() {
+    use partgrasp::score::FailureReason;
+    let (s, spec) = grasp20_episode("teapot", 4);
+    let record = s.run_one(&spec);
+    let tracking = record.invariants.max_tracking_error_rad;
+    assert!(
+        tracking < 0.05 && record.failure != Some(FailureReason::SimFault),
+        "tracking error {tracking} rad ({:?}): {record:?}",
+        record.invariants.worst_tracking
+    );
+}
+
+/// The nearest observed point off the part to the palm or a finger of `candidate`'s hand in its
+/// grasp configuration (m; negative inside a shape).
+fn nearest_off_part(seen: &PartSeen, candidate: &partgrasp::grasp::GraspCandidate) -> f64 {
+    let hand_grasp = candidate.hand.as_ref().expect("a dexterous candidate");
+    let hand = &seen.hand.hand;
+    let mut nearest = f64::INFINITY;
+    for shape in seen.hand.shapes(&hand_grasp.grasp) {
+        if shape.link != hand.palm_link && hand.finger_of_link(shape.link).is_none() {
+            continue;
+        }
+        let pose = partgrasp::math::to_pose(&(candidate.world_from_tcp * shape.tcp_from_shape));
+        for (p, _) in seen
+            .cloud
+            .points
+            .iter()
+            .zip(&seen.mask.mask)
+            .filter(|(_, &m)| !m)
+        {
+            let point = parry3d::math::Vector::new(p.x as f32, p.y as f32, p.z as f32);
+            let proj = shape.shape.project_point(&pose, point, false);
+            let gap = (proj.point - point).length() as f64;
+            nearest = nearest.min(if proj.is_inside { -gap } else { gap });
+        }
+    }
+    nearest
+}
+
+/// Regression: on grasp20 (MuJoCo) every wrong-part episode of six handled objects was a distal
+/// phalanx touching the object's other part: a pad closed on the handle with its tip a millimetre or
+/// two from the body. The energy now counts the points off the part within `off_part_margin` of the
+/// hand, and the first-ranked grip on the teapot's handle (shadow-quick's view, placement 1) keeps its
+/// palm and fingers off the body.
+#[test]
+fn the_first_ranked_grip_keeps_the_fingertips_off_the_other_parts() {
+    use partgrasp::grasp::{DexterousGenerator, GraspGenerator};
+
+    let seen = PartSeen::new("teapot", "handle", 1);
+    let request = seen.request();
+    let clearance = |w_off_part: f64| {
+        let mut settings = seen.scenario.settings.dexterous.clone();
+        settings.w_off_part = w_off_part;
+        let candidates = DexterousGenerator::new(seen.hand.clone(), settings).generate(&request);
+        nearest_off_part(&seen, candidates.first().expect("a candidate"))
+    };
+    let default = seen.scenario.settings.dexterous.w_off_part;
+    let (with_term, without) = (clearance(default), clearance(0.0));
+    eprintln!("nearest point off the part: {with_term:.4} m with the term, {without:.4} m without");
+    // Measured: 4.7 mm clear with the term, 0.9 mm inside the body without it.
+    assert!(
+        with_term > 0.003 && with_term > without + 0.003,
+        "with the term {with_term:.4} m, without {without:.4} m"
+    );
+}
+
 /// shadow-quick's scenario and its episode with `object`.
 fn shadow_quick_episode(
     object: &str,

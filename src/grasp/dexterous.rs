@@ -80,6 +80,15 @@ pub struct DexterousSettings {
     /// Weight of each pad's misalignment with the surface it touches: (1 + pad normal · surface
     /// normal) / 2, 0 when the pad faces the surface squarely, 1 when it is square to it.
     pub w_alignment: f64,
+    /// Weight of the hand's nearness to points off the part, (margin − distance)² for the nearest
+    /// such point within `off_part_margin` of the palm or a finger in the grasp configuration. A grasp
+    /// counts only when every link touching the object touches the target part, and a pad closed on a
+    /// handle with its tip a millimetre from the body touches the body once the grip settles: on
+    /// grasp20 (MuJoCo) the contacts off the part in 14 of 60 episodes of six handled objects were all
+    /// distal phalanges (the teapot's thumb tip through the handle's loop onto the body).
+    pub w_off_part: f64,
+    /// Distance (m) from the hand within which points off the part count against a placement.
+    pub off_part_margin: f64,
     /// Ranking penalty per metre between the grasp centre and the observed object's centroid (the
     /// lever arm gravity turns the part with).
     pub w_torque: f64,
@@ -127,6 +136,8 @@ impl Default for DexterousSettings {
             w_force_closure: 10.0,
             w_penetration: 1.0 / (0.002 * 0.002),
             w_alignment: 4.0,
+            w_off_part: 1.0 / (0.002 * 0.002),
+            off_part_margin: 0.005,
             w_torque: 300.0,
             w_level: 20.0,
             end_margin: 0.02,
@@ -360,8 +371,10 @@ fn complete_by_symmetry(
 }
 
 /// The scene as the generator sees it.
-struct Observed<'a> {
-    cloud: &'a [Point3<f64>],
+struct Observed {
+    /// The thinned cloud: the points off the part first (`off_part` of them), then the part's.
+    cloud: Vec<Point3<f64>>,
+    off_part: usize,
     cloud_grid: VoxelGrid,
     part: Vec<Point3<f64>>,
     /// The part's points with its occluded far side filled in by mirroring (see
@@ -381,6 +394,9 @@ struct Energy {
     penetration: f64,
     /// Lowest hand point below the table plus clearance (m; > 0 is a violation).
     table: f64,
+    /// How far (m) the nearest point off the part lies inside the off-part margin of the palm or a
+    /// finger (0 when none does).
+    off_part: f64,
     /// Closing fingers whose pad is within the contact tolerance of the part, thumbs counted apart.
     thumbs_on_part: usize,
     fingers_on_part: usize,
@@ -489,15 +505,39 @@ impl DexterousGenerator {
             let c = aabb.center();
             let center = Point3::new(c.x as f64, c.y as f64, c.z as f64);
             let radius = aabb.half_extents().length() as f64;
+            // Points off the part count from `off_part_margin` away, but only against the shapes
+            // the refinement moves (the whole-hand check is for penetration).
+            let margin = if whole_hand { 0.0 } else { s.off_part_margin };
+            // A point can be inside the shape only inside its bounding box, and within the margin
+            // only inside the box grown by it: the box test skips the projection for most of the
+            // points the sphere query returns (0.1 mm of slack for the f32 box).
+            let (lo, hi) = (aabb.mins, aabb.maxs);
+            let near_box = |pt: &Point3<f64>, pad: f64| {
+                let pad = pad + 1e-4;
+                pt.x >= lo.x as f64 - pad
+                    && pt.x <= hi.x as f64 + pad
+                    && pt.y >= lo.y as f64 - pad
+                    && pt.y <= hi.y as f64 + pad
+                    && pt.z >= lo.z as f64 - pad
+                    && pt.z <= hi.z as f64 + pad
+            };
             seen.cloud_grid
-                .for_each_within(seen.cloud, &center, radius, |i| {
+                .for_each_within(&seen.cloud, &center, radius + margin, |i| {
                     let pt = seen.cloud[i];
+                    let off_part = i < seen.off_part && margin > 0.0;
+                    if !near_box(&pt, if off_part { margin } else { 0.0 }) {
+                        return;
+                    }
                     let ppt = parry3d::math::Vector::new(pt.x as f32, pt.y as f32, pt.z as f32);
                     let proj = shape.shape.project_point(&pose, ppt, false);
+                    let gap = (proj.point - ppt).length() as f64;
                     if proj.is_inside {
-                        let depth = (proj.point - ppt).length() as f64;
-                        pen_sum += depth * depth;
-                        e.penetration = e.penetration.max(depth);
+                        pen_sum += gap * gap;
+                        e.penetration = e.penetration.max(gap);
+                    }
+                    if off_part {
+                        let signed = if proj.is_inside { -gap } else { gap };
+                        e.off_part = e.off_part.max(margin - signed);
                     }
                 });
         }
@@ -543,6 +583,7 @@ impl DexterousGenerator {
             + s.w_alignment * misalignment
             + s.w_force_closure * normals.norm_squared() / p.fingers.len().max(1) as f64
             + s.w_penetration * pen_sum
+            + s.w_off_part * e.off_part.powi(2)
             + s.w_penetration * e.table.max(0.0).powi(2) * 10.0;
         e
     }
@@ -649,15 +690,25 @@ impl DexterousGenerator {
         let geometry = part_geometry(&part);
         // Penetration is checked against the cloud thinned to one point per 5 mm voxel: the hand's
         // smallest shape (a 9 mm capsule) still meets every surface, at a fraction of the points.
-        let thinned = VoxelGrid::thin(cloud, 0.005);
+        // The points off the part and the part's are thinned apart, so each keeps its label.
+        let off_part: Vec<Point3<f64>> = cloud
+            .iter()
+            .zip(&request.mask.mask)
+            .filter(|(_, &m)| !m)
+            .map(|(p, _)| *p)
+            .collect();
+        let mut thinned = VoxelGrid::thin(&off_part, 0.005);
+        let off_part_count = thinned.len();
+        thinned.extend(VoxelGrid::thin(&part, 0.005));
         let (contact_part, contact_normals) = if s.symmetry_completion {
             complete_by_symmetry(&part, &normals, &geometry.mean, &request.viewpoint)
         } else {
             (part.clone(), normals.clone())
         };
         let seen = Observed {
-            cloud: &thinned,
             cloud_grid: VoxelGrid::new(&thinned, 0.02),
+            cloud: thinned,
+            off_part: off_part_count,
             part,
             contact_grid: VoxelGrid::new(&contact_part, s.normal_radius),
             contact_part,
