@@ -382,6 +382,9 @@ fn line_ik(
     Ok(out)
 }
 
+/// Least table clearance (m) of every planned arm configuration and of the moves between them.
+const MIN_TABLE_CLEARANCE: f64 = 0.002;
+
 /// Lowest table clearance (m, [`table_clearance`]) along the joint-space straight line `from` → `to`,
 /// sampled every 0.02 rad of the largest joint change, with the hand at each of `hands` (the move
 /// ramps it from one to the other).
@@ -389,7 +392,7 @@ fn transit_clearance(
     robot: &Robot,
     from: &[f64],
     to: &[f64],
-    hands: [&[f64]; 2],
+    hands: &[&[f64]],
     table_height: f64,
 ) -> f64 {
     let span = from
@@ -402,7 +405,7 @@ fn transit_clearance(
     for i in 0..=samples {
         let t = i as f64 / samples as f64;
         let q: Vec<f64> = from.iter().zip(to).map(|(a, b)| a + (b - a) * t).collect();
-        for hand in hands {
+        for &hand in hands {
             lowest = lowest.min(table_clearance(robot, &q, hand, table_height));
         }
     }
@@ -424,9 +427,8 @@ fn plan_transit(
     motion: &MotionSettings,
     rng: u64,
 ) -> std::result::Result<Vec<Vec<f64>>, PlanError> {
-    const MIN_CLEARANCE: f64 = 0.002;
-    let direct = transit_clearance(robot, start, pregrasp, hands, table_height);
-    if direct >= MIN_CLEARANCE {
+    let direct = transit_clearance(robot, start, pregrasp, &hands, table_height);
+    if direct >= MIN_TABLE_CLEARANCE {
         return Ok(Vec::new());
     }
     let world_up = robot.world_from_base.inverse().rotation * Vector3::z();
@@ -447,10 +449,11 @@ fn plan_transit(
         .into_iter()
         .next()
         .ok_or_else(|| collision(direct))?;
-    let via_clearance = transit_clearance(robot, start, &via, hands, table_height).min(
-        transit_clearance(robot, &via, pregrasp, [hands[1], hands[1]], table_height),
+    // The hand is open for the pre-shape by the time the move descends from the via point.
+    let via_clearance = transit_clearance(robot, start, &via, &hands, table_height).min(
+        transit_clearance(robot, &via, pregrasp, &hands[1..], table_height),
     );
-    if via_clearance < MIN_CLEARANCE {
+    if via_clearance < MIN_TABLE_CLEARANCE {
         return Err(collision(direct.max(via_clearance)));
     }
     Ok(vec![via])
@@ -581,7 +584,7 @@ fn plan_grasp(
                 .chain(&lift_q)
                 .map(|q| table_clearance(robot, q, &open_hand, table_height))
                 .fold(f64::INFINITY, f64::min);
-            if clearance < 0.002 {
+            if clearance < MIN_TABLE_CLEARANCE {
                 last_err = PlanError::Collision(format!(
                     "arm passes {:.1} mm from the table",
                     clearance * 1e3

@@ -454,6 +454,18 @@ impl PartSeen {
             3,
         )
     }
+
+    /// The generator's first-pass candidates for this view, with the scenario's dexterous settings
+    /// changed by `edit`.
+    fn generate_with(
+        &self,
+        edit: impl FnOnce(&mut partgrasp::grasp::DexterousSettings),
+    ) -> Vec<partgrasp::grasp::GraspCandidate> {
+        use partgrasp::grasp::{DexterousGenerator, GraspGenerator};
+        let mut settings = self.scenario.settings.dexterous.clone();
+        edit(&mut settings);
+        DexterousGenerator::new(self.hand.clone(), settings).generate(&self.request())
+    }
 }
 
 /// The generator ranks level grips first when `w_level` dominates: the kettle's chosen grip had its
@@ -461,15 +473,9 @@ impl PartSeen {
 /// while the kettle stayed on the table. Checked on the bench's observation of the mug's handle.
 #[test]
 fn a_steep_grip_axis_ranks_after_a_level_one() {
-    use partgrasp::grasp::{DexterousGenerator, GraspGenerator};
-
     let seen = PartSeen::mug_handle();
-    let (s, hand, request) = (&seen.scenario, &seen.hand, seen.request());
     let steepness = |w_level: f64| -> Vec<f64> {
-        let mut settings = s.settings.dexterous.clone();
-        settings.w_level = w_level;
-        DexterousGenerator::new(hand.clone(), settings)
-            .generate(&request)
+        seen.generate_with(|s| s.w_level = w_level)
             .iter()
             .map(|c| {
                 let axis = (c.contacts[1] - c.contacts[0]).normalize();
@@ -533,14 +539,9 @@ fn knob_push_imbalance(seen: &PartSeen, candidate: &partgrasp::grasp::GraspCandi
 /// it now sums the knob's surface normals where the pads touch it.
 #[test]
 fn a_tripod_on_a_round_knob_pushes_it_from_opposite_sides() {
-    use partgrasp::grasp::{DexterousGenerator, GraspGenerator};
-
     let seen = PartSeen::new("pot_lid", "knob", 0);
-    let request = seen.request();
     let imbalance = |surface_force_closure: bool| {
-        let mut settings = seen.scenario.settings.dexterous.clone();
-        settings.surface_force_closure = surface_force_closure;
-        let candidates = DexterousGenerator::new(seen.hand.clone(), settings).generate(&request);
+        let candidates = seen.generate_with(|s| s.surface_force_closure = surface_force_closure);
         let best = candidates.first().expect("a candidate");
         assert_eq!(
             best.hand.as_ref().map(|h| h.preshape.as_str()),
@@ -610,14 +611,9 @@ fn nearest_off_part(seen: &PartSeen, candidate: &partgrasp::grasp::GraspCandidat
 /// palm and fingers off the body.
 #[test]
 fn the_first_ranked_grip_keeps_the_fingertips_off_the_other_parts() {
-    use partgrasp::grasp::{DexterousGenerator, GraspGenerator};
-
     let seen = PartSeen::new("teapot", "handle", 1);
-    let request = seen.request();
     let clearance = |w_off_part: f64| {
-        let mut settings = seen.scenario.settings.dexterous.clone();
-        settings.w_off_part = w_off_part;
-        let candidates = DexterousGenerator::new(seen.hand.clone(), settings).generate(&request);
+        let candidates = seen.generate_with(|s| s.w_off_part = w_off_part);
         nearest_off_part(&seen, candidates.first().expect("a candidate"))
     };
     let default = seen.scenario.settings.dexterous.w_off_part;

@@ -676,12 +676,15 @@ impl DexterousGenerator {
     fn generate_pass(&self, request: &GraspRequest, pass: Pass) -> Vec<GraspCandidate> {
         let s = &self.settings;
         let cloud = &request.cloud.points;
-        let part: Vec<Point3<f64>> = cloud
-            .iter()
-            .zip(&request.mask.mask)
-            .filter(|(_, &m)| m)
-            .map(|(p, _)| *p)
-            .collect();
+        // The masked points, and the rest of the cloud (kept apart for the off-part term).
+        let (mut part, mut off_part) = (Vec::new(), Vec::new());
+        for (p, &m) in cloud.iter().zip(&request.mask.mask) {
+            if m {
+                part.push(*p);
+            } else {
+                off_part.push(*p);
+            }
+        }
         if part.len() < 10 {
             return Vec::new();
         }
@@ -691,12 +694,6 @@ impl DexterousGenerator {
         // Penetration is checked against the cloud thinned to one point per 5 mm voxel: the hand's
         // smallest shape (a 9 mm capsule) still meets every surface, at a fraction of the points.
         // The points off the part and the part's are thinned apart, so each keeps its label.
-        let off_part: Vec<Point3<f64>> = cloud
-            .iter()
-            .zip(&request.mask.mask)
-            .filter(|(_, &m)| !m)
-            .map(|(p, _)| *p)
-            .collect();
         let mut thinned = VoxelGrid::thin(&off_part, 0.005);
         let off_part_count = thinned.len();
         thinned.extend(VoxelGrid::thin(&part, 0.005));
