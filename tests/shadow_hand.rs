@@ -740,15 +740,17 @@ fn grasp20_episode(
 /// Regression: shadow-quick's mug episode (placement 0) had candidates, and every one of them put the
 /// arm through the table or out of reach: the episode ended `collision`. The fallback pass's grips,
 /// twisted 1.0 and 1.4 rad about the approach, put the wrist elsewhere, and one of them is executed.
-/// Since the completed part the mug's first pass plans; grasp20's hammer at placement 4 (seeds checked
-/// against that run's record) is such an episode now.
+/// Since the completed part the mug's first pass plans there, and since the open hand's own
+/// penetration allowance so does grasp20's hammer at placement 4, which was the next such episode;
+/// grasp20's mug at placement 3 (seeds checked against that run's record) is one now: its first pass
+/// has two candidates, both out of reach.
 #[test]
 fn grips_out_of_reach_fall_back_to_twisted_ones() {
     use partgrasp::score::FailureReason;
-    let (mut s, spec) = grasp20_episode("hammer", 4);
+    let (mut s, spec) = grasp20_episode("mug", 3);
     assert_eq!(
         (spec.placement_seed, spec.seed),
-        (12463429866501546602, 6164490302687840158),
+        (16105524153617741855, 13941608579878652576),
         "not grasp20's episode"
     );
     let twists = std::mem::take(&mut s.settings.dexterous.fallback_twists);
@@ -770,20 +772,21 @@ fn grips_out_of_reach_fall_back_to_twisted_ones() {
     );
 }
 
-/// On grasp20 (rapier) every kitchen-knife and spatula episode whose grip came away empty had the
-/// open hand's thumb pressing the lying handle into the table as the approach ended (120-170 N); in
-/// the ones that held, the hand arrived clear of the handle. The record carries that force, so a
-/// failed grasp says whether the approach was already pushing: the knife at placement 1 ends the
-/// approach pressing, at placement 2 clear.
+/// Regression: on grasp20 (rapier) every kitchen-knife and spatula episode whose grip came away empty
+/// had the open hand's thumb pressing the lying handle into the table as the approach ended
+/// (120-170 N), and the record's `approach_contact_n` says so. The open hand had been checked against
+/// the cloud with the closed hand's 4 mm penetration allowance, and the tripod's thumb, a post that
+/// does not move while the fingers close, went down 2.2 mm into the handle's seen top (the knife at
+/// placement 1). With the open hand's own 1 mm allowance that episode arrives clear.
 #[test]
-fn the_record_tells_an_approach_that_presses_the_handle_from_one_that_arrives_clear() {
-    let (s, pressing) = grasp20_episode("kitchen_knife", 1);
-    let (_, clear) = grasp20_episode("kitchen_knife", 2);
-    let pressing = s.run_one(&pressing);
-    let clear = s.run_one(&clear);
+fn the_open_hand_arrives_clear_of_the_knife_handle_it_used_to_press() {
+    let (mut s, spec) = grasp20_episode("kitchen_knife", 1);
+    let clear = s.run_one(&spec);
+    s.settings.dexterous.open_max_penetration = s.settings.dexterous.max_penetration;
+    let pressing = s.run_one(&spec);
     assert!(
         pressing.approach_contact_n > 100.0 && clear.approach_contact_n < 5.0,
-        "placement 1: {} N, placement 2: {} N",
+        "4 mm allowance: {} N, 1 mm: {} N",
         pressing.approach_contact_n,
         clear.approach_contact_n
     );

@@ -27,7 +27,7 @@
 //!    stay within the pre-shape's range (validated against the URDF limits), and a small palm offset and
 //!    twist; a seeded coordinate search minimizes it (no gradients: the hand model is parry shapes). Inside the search only the palm and fingers are checked against the cloud.
 //! 5. Candidates whose whole hand (closed, and open at the grasp and at four points back along the
-//!    approach) penetrates the observed cloud or
+//!    approach) penetrates the observed cloud (the open hand by less than the closed) or
 //!    comes near the table, or whose thumb or fingers stay far from the part, are rejected; the rest
 //!    are ranked by energy plus a lever-arm penalty and a penalty on a steep grip axis (a pad pressing
 //!    down carries none of the weight), and returned with the wrist (TCP) pose, the approach,
@@ -69,6 +69,12 @@ pub struct DexterousSettings {
     /// Largest tolerated hand–cloud penetration after refinement (m): depth-camera noise puts a few
     /// points a millimetre or two inside any surface that touches the part.
     pub max_penetration: f64,
+    /// Largest tolerated penetration of the observed cloud by the open hand, at the grasp pose and
+    /// back along the approach (m). Tighter than `max_penetration`, which allows for pads pressing the
+    /// part they close on: nothing should touch the part before the fingers close. With 4 mm, the
+    /// tripod's thumb post went down 2.2 mm into a lying knife handle's seen top, and the stiff arm
+    /// drove it on at 120-170 N as the approach ended; that grip came away empty.
+    pub open_max_penetration: f64,
     /// Clearance kept above the table by every hand shape (m). The fingertips reach past the pads, so
     /// this sets how low a grip from above can hold a handle lying on the table: each millimetre
     /// here is a millimetre the pads sit further above the handle's middle. 1 mm, not 4.
@@ -131,6 +137,7 @@ impl Default for DexterousSettings {
             normal_radius: 0.012,
             contact_tolerance: 0.008,
             max_penetration: 0.004,
+            open_max_penetration: 0.001,
             table_clearance: 0.001,
             w_distance: 1.0 / (0.005 * 0.005),
             w_force_closure: 10.0,
@@ -932,7 +939,7 @@ impl DexterousGenerator {
                         world_from_tcp.rotation,
                     );
                     let open = self.energy(p, &at, &p.open, &seen, false, true);
-                    if open.penetration > s.max_penetration || open.table > 0.0 {
+                    if open.penetration > s.open_max_penetration || open.table > 0.0 {
                         return None;
                     }
                 }
