@@ -863,17 +863,32 @@ impl Executor<'_> {
             }
         }
         // Then squeeze: every stopped finger is commanded to the end of its closing path (the others
-        // are there already), so each servo that is blocked pushes with its effort limit (the drive saturates) instead of with the few
-        // hundredths of a radian it had left when it stopped. A position setpoint held where the
-        // finger stopped is a spring with almost no preload: the grip loosened as soon as the part
-        // settled a millimetre or two in the hand (measured: pad forces fell from 5-14 N to 1-2 N
-        // during the lift).
+        // are there already), so each servo that is blocked pushes with its effort limit (the drive
+        // saturates) instead of with the few hundredths of a radian it had left when it stopped. A
+        // position setpoint held where the finger stopped is a spring with almost no preload: the
+        // grip loosened as soon as the part settled a millimetre or two in the hand (measured: pad
+        // forces fell from 5-14 N to 1-2 N during the lift). With a `squeeze_effort_fraction` below
+        // 1 the setpoint is instead that fraction of the effort limit past where the finger is: the
+        // thumb must hold what the fingers push, and at their limits a tripod's first and middle
+        // fingers push about twice what the thumb post's servos hold.
+        let q = self.engine.joint_positions();
         for (f, js) in joints.iter().enumerate() {
             if !stopped[f] {
                 continue;
             }
             for &(j, d) in js {
-                cmd[d] = along(j, d, end);
+                let end_of_path = along(j, d, end);
+                let closing = (closed[d] - open[d]).signum();
+                let squeezing = q[d]
+                    + closing * hand.squeeze_effort_fraction * j.effort
+                        / robot.control.finger_stiffness;
+                cmd[d] = if hand.squeeze_effort_fraction < 1.0
+                    && (squeezing - end_of_path) * closing < 0.0
+                {
+                    squeezing
+                } else {
+                    end_of_path
+                };
             }
         }
         let zero = vec![0.0; cmd.len()];

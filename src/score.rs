@@ -215,6 +215,7 @@ mod tests {
             fingers: vec![finger("th", true, 5), finger("ff", false, 6)],
             stop_effort_fraction: 0.9,
             close_overshoot: 0.0,
+            squeeze_effort_fraction: 1.0,
             preshapes: Vec::new(),
         }
     }

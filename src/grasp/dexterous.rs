@@ -6,9 +6,10 @@
 //!    part's principal axis (PCA of the masked points), kept `end_margin` inside its ends, and then
 //!    at `center_spacing` steps either side; on a compact part, seeded part points, the half of twice
 //!    as many nearest the centroid. Each becomes the middle of the bounding box of the part points in
-//!    a slab across the principal axis, moved along the approach to half the part's width beyond
-//!    its nearest visible surface: one view sees mostly a bar's top, and a slab can catch an arch's
-//!    legs. A grip whose fingertips would enter the table starts as much higher.
+//!    a slab across the principal axis (a compact part's: all its points within 60 mm, so a knob is
+//!    closed on across its middle wherever the point was sampled), moved along the approach to half
+//!    the part's width beyond its nearest visible surface: one view sees mostly a bar's top, and a
+//!    slab can catch an arch's legs. A grip whose fingertips would enter the table starts as much higher.
 //! 2. **Palm poses**: the approach runs straight down or against the estimated surface normal; the
 //!    opposition axis (thumb → fingers) across the part's principal axis, the thumb on either side,
 //!    and twisted about the approach (`twists`) so the arm can reach the hand from other directions.
@@ -305,6 +306,13 @@ struct PartGeometry {
     extents: [f64; 3],
 }
 
+impl PartGeometry {
+    /// A handle or bar: much longer than it is wide.
+    fn elongated(&self) -> bool {
+        self.extents[0] > 2.5 * self.extents[1]
+    }
+}
+
 fn part_geometry(points: &[Point3<f64>]) -> PartGeometry {
     let n = points.len().max(1) as f64;
     let mean = points.iter().map(|p| p.coords).sum::<Vector3<f64>>() / n;
@@ -458,7 +466,7 @@ impl DexterousGenerator {
     /// Pre-shapes worth trying for this part, by its size and shape.
     fn preshapes_for(&self, g: &PartGeometry) -> Vec<usize> {
         let hand = &self.hand.hand;
-        let elongated = g.extents[0] > 2.5 * g.extents[1];
+        let elongated = g.elongated();
         let cross = g.extents[1];
         let bar = elongated && (0.012..=0.045).contains(&cross);
         let mut names = Vec::new();
@@ -727,7 +735,7 @@ impl DexterousGenerator {
         let n = cloud.len().max(1) as f64;
         let centroid = Point3::from(cloud.iter().map(|p| p.coords).sum::<Vector3<f64>>() / n);
         let axis = geometry.axes[0];
-        let centers: Vec<usize> = if geometry.extents[0] > 2.5 * geometry.extents[1] {
+        let centers: Vec<usize> = if geometry.elongated() {
             // An elongated part (a handle) is held where the centroid projects onto its axis, kept
             // `end_margin` inside the part's ends (the fingers are 20 mm wide), then at steps of
             // `center_spacing` either side: gravity then turns the part little about the grip.
@@ -802,14 +810,19 @@ impl DexterousGenerator {
             .collect();
         let every_twist: Vec<f64> = s.twists.iter().chain(&extra_twists).copied().collect();
         let mut jobs = Vec::new();
+        let elongated = geometry.elongated();
         for &c in &centers {
-            // The cross-section of the part around the sampled point: its centre is where the grasp
-            // closes, so pads land on both sides of a bar.
+            // The cross-section of a bar around the sampled point: its centre is where the grasp
+            // closes, so pads land on both sides of the bar. A compact part (a knob) is closed on
+            // across its middle wherever the point was sampled: a 24 mm slab cut off-centre from a
+            // 32 mm knob put the grip 7-11 mm beside its axis, and the fingers pushed the knob
+            // sideways past the thumb.
             let p0 = seen.part[c];
             let slab: Vec<&Point3<f64>> = seen
                 .part
                 .iter()
-                .filter(|p| ((*p - p0).dot(&axis)).abs() < 0.012 && (*p - p0).norm() < 0.06)
+                .filter(|p| !elongated || ((*p - p0).dot(&axis)).abs() < 0.012)
+                .filter(|p| (*p - p0).norm() < 0.06)
                 .collect();
             // The middle of the slab's bounding box, not its centroid: a single view sees mostly the
             // top of a bar, and the centroid would put the grasp above the bar's axis.

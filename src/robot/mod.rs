@@ -502,7 +502,15 @@ pub struct DexterousSpec {
     /// open → closed path), so a finger meeting the part late still squeezes.
     #[serde(default)]
     pub close_overshoot: f64,
+    /// Once closed, each stopped finger squeezes with this fraction of its servos' effort limits
+    /// (1, the default: commanded to the end of its closing path, the drives saturate).
+    #[serde(default = "full_squeeze")]
+    pub squeeze_effort_fraction: f64,
     pub preshapes: Vec<PreshapeSpec>,
+}
+
+fn full_squeeze() -> f64 {
+    1.0
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -573,6 +581,7 @@ pub struct DexterousHand {
     pub fingers: Vec<Finger>,
     pub stop_effort_fraction: f64,
     pub close_overshoot: f64,
+    pub squeeze_effort_fraction: f64,
     pub preshapes: Vec<Preshape>,
 }
 
@@ -915,6 +924,13 @@ fn resolve_hand(model: &RobotModel, spec: &DexterousSpec, path: &Path) -> Result
             "a fraction in (0, 1]",
         ));
     }
+    if !(spec.squeeze_effort_fraction > 0.0 && spec.squeeze_effort_fraction <= 1.0) {
+        return Err(Error::invalid(
+            path,
+            "hand.squeeze_effort_fraction",
+            "a fraction in (0, 1]",
+        ));
+    }
     let mut preshapes = Vec::new();
     for (i, p) in spec.preshapes.iter().enumerate() {
         let vector = |which: &str, values: &std::collections::BTreeMap<String, f64>| {
@@ -983,6 +999,7 @@ fn resolve_hand(model: &RobotModel, spec: &DexterousSpec, path: &Path) -> Result
         fingers,
         stop_effort_fraction: spec.stop_effort_fraction,
         close_overshoot: spec.close_overshoot,
+        squeeze_effort_fraction: spec.squeeze_effort_fraction,
         preshapes,
     })
 }
