@@ -284,6 +284,15 @@ fn a_preshape_outside_the_joint_range_is_an_error_naming_it() {
 }
 
 #[test]
+fn a_stop_fraction_outside_0_to_1_is_an_error_naming_it() {
+    let e = load_error_with("stop_effort_fraction = 0.9", "stop_effort_fraction = 0.0");
+    assert!(
+        e.contains("hand.stop_effort_fraction") && e.contains("(0, 1]"),
+        "{e}"
+    );
+}
+
+#[test]
 fn a_squeeze_fraction_outside_0_to_1_is_an_error_naming_it() {
     let e = load_error_with(
         "squeeze_effort_fraction = 1.0",

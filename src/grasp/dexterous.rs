@@ -9,7 +9,8 @@
 //!    a slab across the principal axis (a compact part's: all its points within 60 mm, so a knob is
 //!    closed on across its middle wherever the point was sampled), moved along the approach to half
 //!    the part's width beyond its nearest visible surface: one view sees mostly a bar's top, and a
-//!    slab can catch an arch's legs. A grip whose fingertips would enter the table starts as much higher.
+//!    slab can catch an arch's legs. A grip whose fingertips would enter the table starts as much
+//!    higher.
 //! 2. **Palm poses**: the approach runs straight down or against the estimated surface normal; the
 //!    opposition axis (thumb → fingers) across the part's principal axis, the thumb on either side,
 //!    and twisted about the approach (`twists`) so the arm can reach the hand from other directions.

@@ -917,19 +917,13 @@ fn resolve_hand(model: &RobotModel, spec: &DexterousSpec, path: &Path) -> Result
             "one or more thumbs (thumb = true) and one or more fingers",
         ));
     }
-    if !(spec.stop_effort_fraction > 0.0 && spec.stop_effort_fraction <= 1.0) {
-        return Err(Error::invalid(
-            path,
-            "hand.stop_effort_fraction",
-            "a fraction in (0, 1]",
-        ));
-    }
-    if !(spec.squeeze_effort_fraction > 0.0 && spec.squeeze_effort_fraction <= 1.0) {
-        return Err(Error::invalid(
-            path,
-            "hand.squeeze_effort_fraction",
-            "a fraction in (0, 1]",
-        ));
+    for (field, fraction) in [
+        ("hand.stop_effort_fraction", spec.stop_effort_fraction),
+        ("hand.squeeze_effort_fraction", spec.squeeze_effort_fraction),
+    ] {
+        if !(fraction > 0.0 && fraction <= 1.0) {
+            return Err(Error::invalid(path, field, "a fraction in (0, 1]"));
+        }
     }
     let mut preshapes = Vec::new();
     for (i, p) in spec.preshapes.iter().enumerate() {
