@@ -697,6 +697,81 @@ fn the_first_ranked_grip_keeps_the_fingertips_off_the_other_parts() {
     );
 }
 
+/// Regression: on grasp20 (rapier) 6 of the frying pan's 10 episodes lifted it with the thumb's
+/// distal phalanx on the pan: a handle's grip centres were kept 20 mm inside its ends, and the pan's
+/// centroid pulled them to the end at the pan's rim. An end that meets the rest of the object now
+/// keeps them `attached_end_margin` (50 mm) inside it. Checked on shadow-quick's view of the frying
+/// pan (placement 1): the hand of every first-pass candidate, in its grasp configuration, against the
+/// observed points off the handle.
+#[test]
+fn a_handle_is_held_clear_of_the_pan_it_meets() {
+    let seen = PartSeen::new("frying_pan", "handle", 1);
+    let nearest = |attached_end_margin: f64| {
+        let candidates = seen.generate_with(|s| s.attached_end_margin = attached_end_margin);
+        assert!(!candidates.is_empty(), "no candidate");
+        candidates
+            .iter()
+            .map(|c| nearest_off_part(&seen, c))
+            .fold(f64::INFINITY, f64::min)
+    };
+    let default = &seen.scenario.settings.dexterous;
+    let (clear, old) = (
+        nearest(default.attached_end_margin),
+        nearest(default.end_margin),
+    );
+    eprintln!(
+        "nearest point off the handle: {clear:.4} m kept clear of the pan, {old:.4} m before"
+    );
+    // Measured: 4.9 mm clear of the pan now, 1.0 mm inside it before.
+    assert!(
+        clear > 0.003 && clear > old + 0.004,
+        "{clear:.4} m vs {old:.4} m before"
+    );
+}
+
+/// Regression: on grasp20 (rapier) 7 of the teapot's 10 episodes lifted it with a fingertip on the
+/// body: a compact part's grip is closed across its middle, and a loop handle's middle is about a
+/// finger's width from the body. The grip now moves `body_shift` (10 mm) along the line the fingers lie
+/// on, away from the rest of the object. Checked on shadow-quick's view of the teapot (placement 0):
+/// the first-ranked grip's middle (between its thumb and finger pads) against the observed points off
+/// the handle, and the hand itself against them.
+#[test]
+fn a_loop_handle_is_held_beyond_the_body() {
+    let seen = PartSeen::new("teapot", "handle", 0);
+    let body: Vec<&nalgebra::Point3<f64>> = seen
+        .cloud
+        .points
+        .iter()
+        .zip(&seen.mask.mask)
+        .filter(|(_, &m)| !m)
+        .map(|(p, _)| p)
+        .collect();
+    let measure = |body_shift: f64| {
+        let candidates = seen.generate_with(|s| s.body_shift = body_shift);
+        let best = candidates.first().expect("a candidate");
+        let middle = nalgebra::center(&best.contacts[0], &best.contacts[1]);
+        let from_body = body
+            .iter()
+            .map(|p| (*p - middle).norm())
+            .fold(f64::INFINITY, f64::min);
+        (from_body, nearest_off_part(&seen, best))
+    };
+    let default = seen.scenario.settings.dexterous.body_shift;
+    let ((shifted, hand_shifted), (centred, hand_centred)) = (measure(default), measure(0.0));
+    eprintln!(
+        "grip middle {shifted:.4} m from the body shifted, {centred:.4} m centred; hand {hand_shifted:.4} m vs {hand_centred:.4} m"
+    );
+    // Measured: the middle 32.7 mm from the body against 23.1 mm, the hand 9.0 mm against 6.7 mm.
+    assert!(
+        shifted > centred + 0.005,
+        "{shifted:.4} m shifted vs {centred:.4} m centred"
+    );
+    assert!(
+        hand_shifted >= hand_centred,
+        "hand {hand_shifted:.4} m vs {hand_centred:.4} m"
+    );
+}
+
 /// shadow-quick's scenario and its episode with `object`.
 fn shadow_quick_episode(
     object: &str,

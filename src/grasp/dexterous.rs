@@ -3,14 +3,16 @@
 //!
 //! 1. **Grasp centres**: a hand resists little torque, so the grip goes near the observed object's
 //!    centroid. On an elongated part (a handle) the centres are where the centroid projects onto the
-//!    part's principal axis (PCA of the masked points), kept `end_margin` inside its ends, and then
+//!    part's principal axis (PCA of the masked points), kept `end_margin` inside its free ends and
+//!    `attached_end_margin` inside an end that meets the rest of the object (a pan's rim), and then
 //!    at `center_spacing` steps either side; on a compact part, seeded part points, the half of twice
 //!    as many nearest the centroid. Each becomes the middle of the bounding box of the part points in
 //!    a slab across the principal axis (a compact part's: all its points within 60 mm, so a knob is
 //!    closed on across its middle wherever the point was sampled), moved along the approach to half
 //!    the part's width beyond its nearest visible surface: one view sees mostly a bar's top, and a
-//!    slab can catch an arch's legs. A grip whose fingertips would enter the table starts as much
-//!    higher.
+//!    slab can catch an arch's legs. A compact part's grip then moves `body_shift` along the line the
+//!    fingers lie on, away from the rest of the object when that lies to one side (a loop handle's
+//!    body). A grip whose fingertips would enter the table starts as much higher.
 //! 2. **Palm poses**: the approach runs straight down or against the estimated surface normal; the
 //!    opposition axis (thumb → fingers) across the part's principal axis, the thumb on either side,
 //!    and twisted about the approach (`twists`) so the arm can reach the hand from other directions.
@@ -97,6 +99,10 @@ pub struct DexterousSettings {
     pub w_off_part: f64,
     /// Distance (m) from the hand within which points off the part count against a placement.
     pub off_part_margin: f64,
+    /// A compact part's grip moves this far (m) along the line the fingers lie on, away from the rest
+    /// of the object when that lies to one side of the part (a loop handle's body), as far as the
+    /// part reaches (0: off).
+    pub body_shift: f64,
     /// Ranking penalty per metre between the grasp centre and the observed object's centroid (the
     /// lever arm gravity turns the part with).
     pub w_torque: f64,
@@ -104,8 +110,16 @@ pub struct DexterousSettings {
     /// a pad pressing down on a part carries none of its weight, and lifting rests on friction at the
     /// other pad alone (the kettle's thumb pressed down on its arch at 27.5 N, and the kettle stayed).
     pub w_level: f64,
-    /// An elongated part's grasp centres stay this far inside its ends (m).
+    /// An elongated part's grasp centres stay this far inside its free ends (m).
     pub end_margin: f64,
+    /// ... and this far inside an end that meets the rest of the object (m): observed points off the
+    /// part within `attached_distance` of the part's last centimetre there. The tripod's two fingers,
+    /// twisted about the approach, reach 30-40 mm along a handle either side of the grip, and the
+    /// thumb's tip curls past the handle: 20 mm from a frying pan's rim put it on the pan.
+    pub attached_end_margin: f64,
+    /// How near (m) points off the part must come to an end of an elongated part for it to count as
+    /// attached there.
+    pub attached_distance: f64,
     /// Spacing of an elongated part's grasp centres along its axis (m).
     pub center_spacing: f64,
     /// Candidates returned at most.
@@ -147,9 +161,12 @@ impl Default for DexterousSettings {
             w_alignment: 4.0,
             w_off_part: 1.0 / (0.002 * 0.002),
             off_part_margin: 0.005,
+            body_shift: 0.01,
             w_torque: 300.0,
             w_level: 20.0,
             end_margin: 0.02,
+            attached_end_margin: 0.05,
+            attached_distance: 0.01,
             center_spacing: 0.01,
             max_candidates: 16,
             preshapes: 2,
@@ -349,6 +366,15 @@ fn span_along<'p>(
             let t = (p - origin).dot(dir);
             (lo.min(t), hi.max(t))
         })
+}
+
+/// The stretch of an elongated part's axis, from `lo` to `hi`, left for grasp centres `lo_margin` and
+/// `hi_margin` inside its ends. A part shorter than both margins is held at the same proportion of
+/// its length; the stretch is then one point, and rounding must not turn it inside out.
+fn centre_span(lo: f64, hi: f64, lo_margin: f64, hi_margin: f64) -> (f64, f64) {
+    let shrink = ((hi - lo) / (lo_margin + hi_margin)).min(1.0);
+    let first = lo + lo_margin * shrink;
+    (first, (hi - hi_margin * shrink).max(first))
 }
 
 /// The part's points and their mirror images through the vertical plane across the line of sight at
@@ -738,7 +764,8 @@ impl DexterousGenerator {
         let axis = geometry.axes[0];
         let centers: Vec<usize> = if geometry.elongated() {
             // An elongated part (a handle) is held where the centroid projects onto its axis, kept
-            // `end_margin` inside the part's ends (the fingers are 20 mm wide), then at steps of
+            // `end_margin` inside the part's free ends (the fingers are 20 mm wide) and
+            // `attached_end_margin` inside an end that meets the rest of the object, then at steps of
             // `center_spacing` either side: gravity then turns the part little about the grip.
             let nearest = |target: &Point3<f64>| {
                 (0..seen.part.len())
@@ -751,14 +778,36 @@ impl DexterousGenerator {
             };
             let mean = geometry.mean;
             let (lo, hi) = span_along(&seen.part, &mean, &axis);
-            let margin = s.end_margin.min((hi - lo) / 2.0);
-            let along = (centroid - mean).dot(&axis).clamp(lo + margin, hi - margin);
+            // An end is attached when the cloud's points off the part come within
+            // `attached_distance` of the part's last centimetre there.
+            let attached = |end: f64, inward: f64| {
+                seen.part
+                    .iter()
+                    .filter(|p| ((*p - mean).dot(&axis) - end) * inward < 0.01)
+                    .any(|p| {
+                        let mut near = false;
+                        seen.cloud_grid
+                            .for_each_within(&seen.cloud, p, s.attached_distance, |i| {
+                                near |= i < seen.off_part;
+                            });
+                        near
+                    })
+            };
+            let margin_at = |end: f64, inward: f64| {
+                if attached(end, inward) {
+                    s.attached_end_margin
+                } else {
+                    s.end_margin
+                }
+            };
+            let (first, last) = centre_span(lo, hi, margin_at(lo, 1.0), margin_at(hi, -1.0));
+            let along = (centroid - mean).dot(&axis).clamp(first, last);
             let mut picked: Vec<usize> = Vec::new();
             for k in 0..4 * s.centers {
                 // 0, +1, -1, +2, -2, ... steps from the centroid's projection.
                 let step = k.div_ceil(2) as f64 * if k % 2 == 1 { 1.0 } else { -1.0 };
                 let t = along + step * s.center_spacing;
-                if t < lo + margin - 1e-9 || t > hi - margin + 1e-9 {
+                if t < first - 1e-9 || t > last + 1e-9 {
                     continue;
                 }
                 let c = nearest(&(mean + axis * t));
@@ -835,6 +884,23 @@ impl DexterousGenerator {
                 |(lo, hi), p| (lo.inf(&p.coords), hi.sup(&p.coords)),
             );
             let center = (lo + hi) / 2.0;
+            // Where the rest of the object lies from a compact part: the mean of the points off the
+            // part within 60 mm of its middle.
+            let body = (!elongated && s.body_shift > 0.0)
+                .then(|| {
+                    let mut sum = Vector3::zeros();
+                    let mut count = 0usize;
+                    let middle = Point3::from(center);
+                    seen.cloud_grid
+                        .for_each_within(&seen.cloud, &middle, 0.06, |i| {
+                            if i < seen.off_part {
+                                sum += seen.cloud[i].coords;
+                                count += 1;
+                            }
+                        });
+                    (count > 0).then(|| sum / count as f64)
+                })
+                .flatten();
             let n = normals[c];
             let down = -Vector3::z();
             let approaches = [
@@ -879,7 +945,24 @@ impl DexterousGenerator {
                     for side in [y, -y] {
                         for &twist in twists {
                             let side = UnitQuaternion::from_scaled_axis(*a * twist) * side;
-                            jobs.push((pi, Point3::from(center), *a, side, width));
+                            // The fingers lie side by side along side × approach: there the hand
+                            // reaches furthest beyond the part, and there it moves off the body.
+                            let mut at = center;
+                            if let (Some(body), Some(along)) =
+                                (body, side.cross(a).try_normalize(1e-6))
+                            {
+                                let away = (center - body).dot(&along);
+                                if away.abs() > 0.01 {
+                                    let dir = along * away.signum();
+                                    let (_, reach) = span_along(
+                                        slab.iter().copied(),
+                                        &Point3::from(center),
+                                        &dir,
+                                    );
+                                    at += dir * s.body_shift.min((reach - 0.01).max(0.0));
+                                }
+                            }
+                            jobs.push((pi, Point3::from(at), *a, side, width));
                         }
                     }
                 }
@@ -1059,6 +1142,31 @@ mod tests {
                 assert!(radial.norm() <= 0.016 + 1e-9 && (n.z - 1.0).abs() < 1e-9);
             }
         }
+    }
+
+    /// Regression: grasp20's run panicked in `f64::clamp` ("min > max": 0.004124549136007356 against
+    /// 0.004124549136007349) on a handle shorter than its two end margins, where the stretch for grasp
+    /// centres is a single point computed from either end.
+    #[test]
+    fn a_handle_shorter_than_its_end_margins_leaves_a_stretch_not_inside_out() {
+        let mut inside_out_before = 0;
+        for k in 0..2000 {
+            let lo = -0.05 + k as f64 * 1.37e-5;
+            let hi = lo + 0.01 + (k % 97) as f64 * 3.1e-4;
+            for (a, b) in [(0.05, 0.02), (0.02, 0.05), (0.05, 0.05), (0.03, 0.07)] {
+                let (first, last) = centre_span(lo, hi, a, b);
+                assert!(first <= last, "{lo} {hi} {a} {b}: {first} > {last}");
+                assert!(first >= lo - 1e-12 && last <= hi + 1e-12);
+                // The unguarded ends, as computed before the fix.
+                let shrink = ((hi - lo) / (a + b)).min(1.0);
+                inside_out_before += usize::from(lo + a * shrink > hi - b * shrink);
+            }
+        }
+        // The cases exercise the rounding that panicked (710 of the 8000 come out inside out).
+        assert!(inside_out_before > 0);
+        // A long part keeps the margins themselves.
+        let (first, last) = centre_span(0.0, 0.2, 0.05, 0.02);
+        assert!((first - 0.05).abs() < 1e-12 && (last - 0.18).abs() < 1e-12);
     }
 
     #[test]
