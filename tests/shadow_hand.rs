@@ -888,15 +888,16 @@ fn grasp20_episode(
 /// twisted 1.0 and 1.4 rad about the approach, put the wrist elsewhere, and one of them is executed.
 /// Since the completed part the mug's first pass plans there, and since the open hand's own
 /// penetration allowance so does grasp20's hammer at placement 4, which was the next such episode;
-/// grasp20's mug at placement 3 (seeds checked against that run's record) is one now: its first pass
-/// has two candidates, both out of reach.
+/// then grasp20's mug at placement 3, until grips were kept off the rest of the object. Grasp20's
+/// toothbrush at placement 3 (seeds checked against that run's record) is one now: its first pass has
+/// five candidates, all out of reach, and the fallback's rank 7 lifts it.
 #[test]
 fn grips_out_of_reach_fall_back_to_twisted_ones() {
     use partgrasp::score::FailureReason;
-    let (mut s, spec) = grasp20_episode("mug", 3);
+    let (mut s, spec) = grasp20_episode("toothbrush", 3);
     assert_eq!(
         (spec.placement_seed, spec.seed),
-        (16105524153617741855, 13941608579878652576),
+        (7198721397508372987, 15116663597073808994),
         "not grasp20's episode"
     );
     let twists = std::mem::take(&mut s.settings.dexterous.fallback_twists);
@@ -923,10 +924,12 @@ fn grips_out_of_reach_fall_back_to_twisted_ones() {
 /// (120-170 N), and the record's `approach_contact_n` says so. The open hand had been checked against
 /// the cloud with the closed hand's 4 mm penetration allowance, and the tripod's thumb, a post that
 /// does not move while the fingers close, went down 2.2 mm into the handle's seen top (the knife at
-/// placement 1). With the open hand's own 1 mm allowance that episode arrives clear.
+/// placement 1). With the open hand's own 1 mm allowance that episode arrived clear, until grips were
+/// kept off the rest of the object and the knife's grip moved along its handle (it presses with either
+/// allowance now). The spatula at placement 2 is the episode now: 0.7 N with 1 mm, 142 N with 4 mm.
 #[test]
-fn the_open_hand_arrives_clear_of_the_knife_handle_it_used_to_press() {
-    let (mut s, spec) = grasp20_episode("kitchen_knife", 1);
+fn the_open_hand_arrives_clear_of_the_lying_handle_it_used_to_press() {
+    let (mut s, spec) = grasp20_episode("spatula", 2);
     let clear = s.run_one(&spec);
     s.settings.dexterous.open_max_penetration = s.settings.dexterous.max_penetration;
     let pressing = s.run_one(&spec);
