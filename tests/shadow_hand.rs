@@ -471,6 +471,16 @@ impl PartSeen {
         }
     }
 
+    /// The observed points outside the part's mask.
+    fn off_part_points(&self) -> impl Iterator<Item = &nalgebra::Point3<f64>> {
+        self.cloud
+            .points
+            .iter()
+            .zip(&self.mask.mask)
+            .filter(|(_, &m)| !m)
+            .map(|(p, _)| p)
+    }
+
     /// The generator's request for this view (seed 3).
     fn request(&self) -> partgrasp::grasp::GraspRequest<'_> {
         partgrasp::grasp::GraspRequest::seen_from(
@@ -657,13 +667,7 @@ fn nearest_off_part(seen: &PartSeen, candidate: &partgrasp::grasp::GraspCandidat
             continue;
         }
         let pose = partgrasp::math::to_pose(&(candidate.world_from_tcp * shape.tcp_from_shape));
-        for (p, _) in seen
-            .cloud
-            .points
-            .iter()
-            .zip(&seen.mask.mask)
-            .filter(|(_, &m)| !m)
-        {
+        for p in seen.off_part_points() {
             let point = parry3d::math::Vector::new(p.x as f32, p.y as f32, p.z as f32);
             let proj = shape.shape.project_point(&pose, point, false);
             let gap = (proj.point - point).length() as f64;
@@ -738,21 +742,13 @@ fn a_handle_is_held_clear_of_the_pan_it_meets() {
 #[test]
 fn a_loop_handle_is_held_beyond_the_body() {
     let seen = PartSeen::new("teapot", "handle", 0);
-    let body: Vec<&nalgebra::Point3<f64>> = seen
-        .cloud
-        .points
-        .iter()
-        .zip(&seen.mask.mask)
-        .filter(|(_, &m)| !m)
-        .map(|(p, _)| p)
-        .collect();
     let measure = |body_shift: f64| {
         let candidates = seen.generate_with(|s| s.body_shift = body_shift);
         let best = candidates.first().expect("a candidate");
         let middle = nalgebra::center(&best.contacts[0], &best.contacts[1]);
-        let from_body = body
-            .iter()
-            .map(|p| (*p - middle).norm())
+        let from_body = seen
+            .off_part_points()
+            .map(|p| (p - middle).norm())
             .fold(f64::INFINITY, f64::min);
         (from_body, nearest_off_part(&seen, best))
     };

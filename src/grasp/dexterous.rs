@@ -368,6 +368,11 @@ fn span_along<'p>(
         })
 }
 
+/// How far (m) a compact part's grip looks around it: its points within this of the sampled point are
+/// the part's cross-section, and the points off the part within this of its middle tell where the
+/// rest of the object lies.
+const COMPACT_REACH: f64 = 0.06;
+
 /// The stretch of an elongated part's axis, from `lo` to `hi`, left for grasp centres `lo_margin` and
 /// `hi_margin` inside its ends. A part shorter than both margins is held at the same proportion of
 /// its length; the stretch is then one point, and rounding must not turn it inside out.
@@ -872,7 +877,7 @@ impl DexterousGenerator {
                 .part
                 .iter()
                 .filter(|p| !elongated || ((*p - p0).dot(&axis)).abs() < 0.012)
-                .filter(|p| (*p - p0).norm() < 0.06)
+                .filter(|p| (*p - p0).norm() < COMPACT_REACH)
                 .collect();
             // The middle of the slab's bounding box, not its centroid: a single view sees mostly the
             // top of a bar, and the centroid would put the grasp above the bar's axis.
@@ -885,14 +890,14 @@ impl DexterousGenerator {
             );
             let center = (lo + hi) / 2.0;
             // Where the rest of the object lies from a compact part: the mean of the points off the
-            // part within 60 mm of its middle.
+            // part within `COMPACT_REACH` of its middle.
             let body = (!elongated && s.body_shift > 0.0)
                 .then(|| {
                     let mut sum = Vector3::zeros();
                     let mut count = 0usize;
                     let middle = Point3::from(center);
                     seen.cloud_grid
-                        .for_each_within(&seen.cloud, &middle, 0.06, |i| {
+                        .for_each_within(&seen.cloud, &middle, COMPACT_REACH, |i| {
                             if i < seen.off_part {
                                 sum += seen.cloud[i].coords;
                                 count += 1;
