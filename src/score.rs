@@ -25,6 +25,10 @@ pub enum FailureReason {
     Collision,
     /// The object was not lifted, or fell during the hold.
     Slipped,
+    /// The grip held (the grasped point rose and stayed in the hand), but the object turned about it
+    /// and still rests on the table: a pan lifted by its handle end while its rim stays down. The
+    /// grasp is on the part; it cannot resist the torque of the object's weight about the grip.
+    Pivoted,
     /// Lifted, but some contact lay off the target part.
     WrongPart,
     /// The simulation produced non-finite or physically implausible state.
@@ -40,6 +44,7 @@ impl FailureReason {
             FailureReason::Unreachable => "unreachable",
             FailureReason::Collision => "collision",
             FailureReason::Slipped => "slipped",
+            FailureReason::Pivoted => "pivoted",
             FailureReason::WrongPart => "wrong_part",
             FailureReason::SimFault => "sim_fault",
         }
@@ -166,8 +171,12 @@ pub fn judge(
     };
     let on_part = !trace.hold_contacts.is_empty() && !off_part && opposing;
     let failure = if !lifted {
+        let held = trace.rise_end >= settings.min_rise && trace.hold_slip <= settings.max_hold_slip;
         if trace.approach_push > settings.max_approach_push {
             Some(FailureReason::Collision)
+        } else if held {
+            // Risen and not slipped, so only the clearance failed: the object turned in the grip.
+            Some(FailureReason::Pivoted)
         } else {
             Some(FailureReason::Slipped)
         }
@@ -347,7 +356,32 @@ mod tests {
             &ScoreSettings::default(),
         );
         assert!(!v.lifted);
-        assert_eq!(v.failure, Some(FailureReason::Slipped));
+        assert_eq!(v.failure, Some(FailureReason::Pivoted));
+    }
+
+    /// A grip that held and a grip that let go read differently: `pivoted` only when the grasped
+    /// point rose and stayed in the hand, and the object still touches the table.
+    #[test]
+    fn a_pivot_is_told_apart_from_a_slip() {
+        let s = ScoreSettings::default();
+        let verdict = |rise_end: f64, hold_slip: f64, clearance_end: f64| {
+            let t = ExecutionTrace {
+                rise_end,
+                clearance_end,
+                hold_slip,
+                hold_contacts: vec![contact(10, 1), contact(11, 1)],
+                ..Default::default()
+            };
+            judge(&t, 1, GripRule::Fingers(&[10, 11]), &s).failure
+        };
+        // grasp20's frying pan on the Shadow Hand: risen 146 mm, 6.8 mm of slip, rim on the table.
+        assert_eq!(verdict(0.146, 0.0068, 0.0), Some(FailureReason::Pivoted));
+        // The hand rose empty: the grasped point stayed on the table.
+        assert_eq!(verdict(0.0, 0.15, 0.0), Some(FailureReason::Slipped));
+        // Risen, but the object slid 48 mm in the hand on the way.
+        assert_eq!(verdict(0.11, 0.048, 0.0), Some(FailureReason::Slipped));
+        // Risen, held and clear: a success.
+        assert_eq!(verdict(0.146, 0.0068, 0.05), None);
     }
 
     #[test]

@@ -936,3 +936,27 @@ fn the_open_hand_arrives_clear_of_the_lying_handle_it_used_to_press() {
         clear.approach_contact_n
     );
 }
+
+/// A grip that holds while the object turns about it reads `pivoted`, not `slipped`: grasp20's frying
+/// pan at placement 0 (`{part} of a {object}`), whose tripod grip on the handle rises 146 mm with 7 mm of
+/// slip while the pan's rim stays on the table. Before the reason existed, this read `slipped` like a
+/// hand that rose empty.
+#[test]
+fn a_pan_turning_in_a_grip_that_holds_is_scored_pivoted() {
+    use partgrasp::score::FailureReason;
+    let (s, spec) = grasp20_episode("frying_pan", 0);
+    assert_eq!(
+        (spec.placement_seed, spec.seed),
+        (16831092561643478511, 5545455893867610670),
+        "not grasp20's episode"
+    );
+    let record = s.run_one(&spec);
+    assert_eq!(record.failure, Some(FailureReason::Pivoted), "{record:?}");
+    let score = &s.settings.score;
+    assert!(
+        record.object_rise_m >= score.min_rise
+            && record.hold_slip_m <= score.max_hold_slip
+            && record.object_clearance_m < score.min_clearance,
+        "{record:?}"
+    );
+}

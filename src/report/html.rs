@@ -17,6 +17,7 @@ fn colour(reason: &str) -> &'static str {
         "unreachable" => "#9467bd",
         "collision" => "#d62728",
         "slipped" => "#1f77b4",
+        "pivoted" => "#aec7e8",
         "wrong_part" => "#bcbd22",
         "sim_fault" => "#7f7f7f",
         _ => "#17becf",
