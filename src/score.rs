@@ -132,9 +132,9 @@ pub fn judge(
     grip: GripRule,
     settings: &ScoreSettings,
 ) -> Verdict {
-    let lifted = trace.rise_end >= settings.min_rise
-        && trace.clearance_end >= settings.min_clearance
-        && trace.hold_slip <= settings.max_hold_slip;
+    // Held: the grasped point rose and stayed in the hand. Lifted: held, and the object off the table.
+    let held = trace.rise_end >= settings.min_rise && trace.hold_slip <= settings.max_hold_slip;
+    let lifted = held && trace.clearance_end >= settings.min_clearance;
     let off_part = trace.hold_contacts.iter().any(|c| c.part != target_part);
     let opposing = match grip {
         GripRule::Fingers(finger_links) => {
@@ -171,7 +171,6 @@ pub fn judge(
     };
     let on_part = !trace.hold_contacts.is_empty() && !off_part && opposing;
     let failure = if !lifted {
-        let held = trace.rise_end >= settings.min_rise && trace.hold_slip <= settings.max_hold_slip;
         if trace.approach_push > settings.max_approach_push {
             Some(FailureReason::Collision)
         } else if held {
