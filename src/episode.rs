@@ -746,7 +746,7 @@ impl Executor<'_> {
             .filter_map(|j| {
                 let dof = j.dof?;
                 Some(
-                    (robot.control.finger_stiffness * (target[dof] - q[dof]))
+                    (robot.servo_gains(j).0 * (target[dof] - q[dof]))
                         .abs()
                         .min(j.effort),
                 )
@@ -857,7 +857,7 @@ impl Executor<'_> {
             let q = self.engine.joint_positions();
             for (f, js) in joints.iter().enumerate() {
                 stopped[f] |= js.iter().any(|&(j, d)| {
-                    (robot.control.finger_stiffness * (cmd[d] - q[d])).abs()
+                    (robot.servo_gains(j).0 * (cmd[d] - q[d])).abs()
                         >= hand.stop_effort_fraction * j.effort
                 });
             }
@@ -880,8 +880,7 @@ impl Executor<'_> {
                 let end_of_path = along(j, d, end);
                 let closing = (closed[d] - open[d]).signum();
                 let squeezing = q[d]
-                    + closing * hand.squeeze_effort_fraction * j.effort
-                        / robot.control.finger_stiffness;
+                    + closing * hand.squeeze_effort_fraction * j.effort / robot.servo_gains(j).0;
                 cmd[d] = if hand.squeeze_effort_fraction < 1.0
                     && (squeezing - end_of_path) * closing < 0.0
                 {

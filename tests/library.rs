@@ -179,16 +179,18 @@ fn every_object_settles_within_one_second_and_stays_put() {
 }
 
 #[test]
-fn grasp20_runs_the_franka_and_reports_the_shadow_hand_as_not_available() {
+fn grasp20_runs_both_robots_and_grasp20_quick_the_franka() {
     let s = Scenario::load(&common::root().join("scenarios/grasp20.toml")).unwrap();
     assert_eq!(s.objects.len(), 20);
-    // 20 objects × 2 prompt forms × 5 placements on the one robot that exists.
-    assert_eq!(s.specs.len(), 200);
-    assert!(s.specs.iter().all(|e| e.robot == "franka_panda"));
-    assert_eq!(s.unavailable_robots.len(), 1);
-    assert_eq!(s.unavailable_robots[0].robot, "ur5e_shadow");
+    // 20 objects × 2 prompt forms × 5 placements on each of the two robots.
+    assert_eq!(s.specs.len(), 400);
+    for robot in ["franka_panda", "ur5e_shadow"] {
+        assert_eq!(s.specs.iter().filter(|e| e.robot == robot).count(), 200);
+    }
+    assert!(s.unavailable_robots.is_empty());
     let quick = Scenario::load(&common::root().join("scenarios/grasp20-quick.toml")).unwrap();
     assert_eq!(quick.specs.len(), 20);
+    assert!(quick.specs.iter().all(|e| e.robot == "franka_panda"));
 }
 
 // ---------------------------------------------------------------------------------------------------
@@ -456,22 +458,39 @@ fn corrupt_mesh_is_an_error_naming_the_mesh() {
     assert!(e.contains("mallet.glb"), "{e}");
 }
 
-/// The reference evaluation itself (200 episodes, ~4 min release / longer in the test profile on 2
-/// cores): `.ci/run` runs it with `--ignored`.
-#[test]
-#[ignore]
-fn grasp20_with_the_oracle_reaches_80_percent() {
+/// grasp20's 200 episodes of `robot` with the oracle segmenter, reported (the table printed).
+fn grasp20_with_the_oracle_on(robot: &str) -> partgrasp::report::Report {
     let dir = tempfile::tempdir().unwrap();
     let mut s = Scenario::load(&common::root().join("scenarios/grasp20.toml")).unwrap();
+    s.specs.retain(|e| e.robot == robot);
     s.set_segmenter(partgrasp::segment::SegmenterKind::Oracle)
         .unwrap();
     let records = s.run(&dir.path().join("episodes.jsonl"), |_| {}).unwrap();
     let report = partgrasp::report::Report::new(&records);
     eprintln!("{}", report.table());
     assert_eq!(records.len(), 200);
+    report
+}
+
+/// The reference evaluation itself on the Franka (200 episodes, ~4 min release / longer in the test
+/// profile on 2 cores): `.ci/run` runs it with `--ignored`.
+#[test]
+#[ignore]
+fn grasp20_with_the_oracle_reaches_80_percent() {
+    let report = grasp20_with_the_oracle_on("franka_panda");
     assert!(report.success_rate >= 0.8, "{}", report.headline);
     // The physics issue's bound: at most 2 % of the episodes are sim faults (2 today).
     assert!(report.sim_faults <= 4, "{} sim faults", report.sim_faults);
+}
+
+/// The UR5e + Shadow Hand's 200 grasp20 episodes with the oracle reach its issue's 70 % (143/200 when
+/// measured). About 33 min in release on 2 cores, so `.ci/run` leaves it out (the CI budget is 90
+/// min); `cargo test --release --test library -- --ignored grasp20_shadow` runs it.
+#[test]
+#[ignore]
+fn grasp20_shadow_hand_with_the_oracle_reaches_70_percent() {
+    let report = grasp20_with_the_oracle_on("ur5e_shadow");
+    assert!(report.success_rate >= 0.7, "{}", report.headline);
 }
 
 /// CI-sized: the 20 objects once each. A regression guard on the deterministic outcome.

@@ -354,3 +354,56 @@ fn junit_xml_validates_against_the_jenkins_schema() {
         std::fs::read_to_string(&junit).unwrap()
     );
 }
+
+/// A run of two robots reads side by side: one overall line per robot (its successes, interval and
+/// sim faults) in the table, report.md and report.html, beside the per-object rows of each.
+#[test]
+fn a_run_of_two_robots_reports_each_robot_on_its_own_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = smoke_run(dir.path());
+    let mut records = partgrasp::report::read_episodes(&out.join("episodes.jsonl")).unwrap();
+    let n = records.len();
+    assert!(n >= 3, "{n} episodes");
+    // The same episodes again as a second robot's, all failed.
+    let mut second = records.clone();
+    for r in &mut second {
+        r.robot = "ur5e_shadow".to_string();
+        r.success = false;
+        r.failure = Some(partgrasp::score::FailureReason::SimFault);
+    }
+    records.extend(second);
+    let report = Report::new(&records);
+    let first_ok = records[..n].iter().filter(|r| r.success).count();
+    assert_eq!(report.robots.len(), 2);
+    let franka = &report.robots[0];
+    let shadow = &report.robots[1];
+    assert_eq!(
+        (franka.robot.as_str(), franka.episodes, franka.successes),
+        ("franka_panda", n, first_ok)
+    );
+    assert_eq!(
+        (shadow.robot.as_str(), shadow.episodes, shadow.successes),
+        ("ur5e_shadow", n, 0)
+    );
+    assert_eq!(shadow.sim_faults, n);
+    assert_eq!(report.successes, first_ok);
+    assert!(
+        report.table().contains(&franka.line()),
+        "{}",
+        report.table()
+    );
+    assert!(report.table().contains(&shadow.line()));
+    let md = report.markdown();
+    assert!(
+        md.contains(&format!("| ur5e_shadow | {n} | 0/{n} (0.0 %)")),
+        "{md}"
+    );
+    let html = partgrasp::report::html::page(&report, &records);
+    assert!(html.contains(&format!(
+        "<td>ur5e_shadow</td><td>{n}</td><td>0/{n} (0.0 %)</td>"
+    )));
+    // One robot: no per-robot lines.
+    let one = Report::new(&records[..n]);
+    assert_eq!(one.robots.len(), 1);
+    assert!(!one.table().contains(&one.robots[0].line()));
+}

@@ -304,24 +304,62 @@ fn a_squeeze_fraction_outside_0_to_1_is_an_error_naming_it() {
     );
 }
 
-/// grasp20 reports the experimental robot as not run; a scenario that opts in runs it.
+/// grasp20 runs both robots, 200 episodes each; grasp20-quick stays the Franka's and shadow-quick
+/// is the same 20 episodes on this robot. A robot folder that says `status = "experimental"` is
+/// reported as not run unless the scenario opts in (checked on a copy of this robot's folder).
 #[test]
-fn the_experimental_robot_runs_only_where_a_scenario_opts_in() {
+fn grasp20_runs_both_robots_and_an_experimental_one_only_where_a_scenario_opts_in() {
     use partgrasp::scenario::Scenario;
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let grasp20 = Scenario::load(&root.join("scenarios/grasp20.toml")).unwrap();
-    assert!(grasp20.specs.iter().all(|s| s.robot == "franka_panda"));
-    let skipped = &grasp20.unavailable_robots[0];
-    assert_eq!(skipped.robot, "ur5e_shadow");
-    assert!(
-        skipped.reason.contains("shadow-quick"),
-        "{}",
-        skipped.reason
-    );
+    assert!(grasp20.unavailable_robots.is_empty());
+    for robot in ["franka_panda", "ur5e_shadow"] {
+        assert_eq!(
+            grasp20.specs.iter().filter(|s| s.robot == robot).count(),
+            200,
+            "{robot}"
+        );
+    }
     let quick = Scenario::load(&root.join("scenarios/shadow-quick.toml")).unwrap();
     assert_eq!(quick.specs.len(), 20);
     assert!(quick.specs.iter().all(|s| s.robot == "ur5e_shadow"));
     assert!(quick.unavailable_robots.is_empty());
+
+    let dir = tempfile::tempdir().unwrap();
+    let robot_dir = dir.path().join("robots/ur5e_shadow");
+    std::fs::create_dir_all(&robot_dir).unwrap();
+    let source = root.join("robots/ur5e_shadow");
+    for f in ["ur5e.urdf", "shadow_hand_right.urdf", "d415.urdf"] {
+        std::fs::copy(source.join(f), robot_dir.join(f)).unwrap();
+    }
+    let text = std::fs::read_to_string(source.join("robot.toml")).unwrap();
+    let experimental = text.replacen(
+        "status = \"available\"",
+        "status = \"experimental\"\nreason = \"below its target\"",
+        1,
+    );
+    assert_ne!(experimental, text, "robot.toml has no status");
+    std::fs::write(robot_dir.join("robot.toml"), experimental).unwrap();
+    let scenario = |opt_in: bool| {
+        let path = dir.path().join("scenarios/s.toml");
+        std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+        std::fs::write(
+            &path,
+            format!(
+                "name = \"s\"\nseed = 1\nrobots = [\"ur5e_shadow\"]\nexperimental_robots = {opt_in}\nprompt_forms = [\"{{part}}\"]\nplacements = 1\n\
+                 layout = \"{}\"\nobjects_dir = \"{}\"\n\n[[objects]]\nname = \"mug\"\npart = \"handle\"\n",
+                root.join("scenes/tabletop.toml").display(),
+                root.join("scenes/objects").display()
+            ),
+        )
+        .unwrap();
+        Scenario::load(&path).unwrap()
+    };
+    let skipped = scenario(false);
+    assert!(skipped.specs.is_empty());
+    assert_eq!(skipped.unavailable_robots[0].robot, "ur5e_shadow");
+    assert_eq!(skipped.unavailable_robots[0].reason, "below its target");
+    assert!(!scenario(true).specs.is_empty());
     // The parallel-jaw model is the Franka's alone.
     assert!(partgrasp::grasp::GripperModel::from_robot(&ur5e_shadow()).is_none());
 }
@@ -959,4 +997,59 @@ fn a_pan_turning_in_a_grip_that_holds_is_scored_pivoted() {
             && record.object_clearance_m < score.min_clearance,
         "{record:?}"
     );
+}
+
+/// Regression: in pinch and tripod the thumb is a post the fingers press the part against, and with
+/// the fingers' servos (10 N·m/rad) it gave way as they squeezed. On grasp20's pot lid (traced at
+/// placement 1) the thumb sat 0.09 rad off its post, its pad slid 19 mm up the knob onto the rim and
+/// the hand rose without the lid. With the thumb's own stiffer servos (`thumb_stiffness`, 40 N·m/rad)
+/// the lid at placement 0 is lifted; with the fingers' it still comes away empty.
+#[test]
+fn the_thumb_post_holds_against_the_fingers_squeeze() {
+    use partgrasp::score::FailureReason;
+    let (mut s, spec) = grasp20_episode("pot_lid", 0);
+    assert_eq!(
+        (spec.placement_seed, spec.seed),
+        (11029115124726035441, 16847922320451336422),
+        "not grasp20's episode"
+    );
+    let stiff = s.run_one(&spec);
+    let rig = s.rigs.get_mut("ur5e_shadow").unwrap();
+    assert_eq!(rig.robot.control.thumb_stiffness, Some(40.0));
+    rig.robot.control.thumb_stiffness = None;
+    let soft = s.run_one(&spec);
+    assert!(stiff.success, "{stiff:?}");
+    assert_eq!(soft.failure, Some(FailureReason::Slipped), "{soft:?}");
+    assert!(soft.object_rise_m < 0.01, "{soft:?}");
+}
+
+/// The thumb's servos are the stiffer ones; every other finger joint keeps the fingers' gains, and
+/// the arm its own.
+#[test]
+fn only_the_thumb_takes_the_thumb_stiffness() {
+    let robot = ur5e_shadow();
+    let hand = robot.dexterous().unwrap();
+    let thumb = hand.fingers.iter().find(|f| f.thumb).unwrap();
+    for j in robot.model.joints.iter().filter(|j| j.dof.is_some()) {
+        let (k, c) = robot.servo_gains(j);
+        let expected = if thumb
+            .joints
+            .iter()
+            .any(|&t| robot.model.joints[t].name == j.name)
+        {
+            40.0
+        } else if robot.is_finger_joint(j) {
+            robot.control.finger_stiffness
+        } else {
+            robot.control.arm_stiffness
+        };
+        assert_eq!(k, expected, "{}", j.name);
+        let damping = if robot.is_finger_joint(j) {
+            robot.control.finger_damping
+        } else {
+            robot.control.arm_damping
+        };
+        assert_eq!(c, damping, "{}", j.name);
+    }
+    assert_eq!(thumb.joints.len(), 5);
 }

@@ -330,11 +330,7 @@ pub fn compile(scene: &Scene, robot: &Robot, settings: &PhysicsSettings) -> Resu
     let mut actuator_xml = String::new();
     for (name, ji) in &actuators {
         let j = &model.joints[*ji];
-        let (kp, kv) = if robot.is_finger_joint(j) {
-            (robot.control.finger_stiffness, robot.control.finger_damping)
-        } else {
-            (robot.control.arm_stiffness, robot.control.arm_damping)
-        };
+        let (kp, kv) = robot.servo_gains(j);
         let jname = joint_names[*ji].as_deref().unwrap_or_default();
         let _ = writeln!(
             actuator_xml,

@@ -83,11 +83,7 @@ impl MujocoEngine {
         for (name, ji) in &mjcf.actuators {
             let j = &robot.model.joints[*ji];
             let Some(dof) = j.dof else { continue };
-            let (kp, kv) = if robot.is_finger_joint(j) {
-                (robot.control.finger_stiffness, robot.control.finger_damping)
-            } else {
-                (robot.control.arm_stiffness, robot.control.arm_damping)
-            };
+            let (kp, kv) = robot.servo_gains(j);
             actuated.push(Actuated {
                 actuator: id(MjtObjBase::mjOBJ_ACTUATOR, name)?,
                 dof,

@@ -214,12 +214,7 @@ impl RapierEngine {
                 JointKind::Revolute => (JointAxesMask::LOCKED_REVOLUTE_AXES, JointAxis::AngX),
                 _ => (JointAxesMask::LOCKED_PRISMATIC_AXES, JointAxis::LinX),
             };
-            let is_finger = robot.is_finger_joint(joint);
-            let (k, c) = if is_finger {
-                (robot.control.finger_stiffness, robot.control.finger_damping)
-            } else {
-                (robot.control.arm_stiffness, robot.control.arm_damping)
-            };
+            let (k, c) = robot.servo_gains(joint);
             let mut data = GenericJointBuilder::new(locked)
                 .local_frame1(to_pose(&frame1))
                 .local_frame2(to_pose(&frame2))

@@ -213,6 +213,22 @@ pub fn page(report: &Report, records: &[EpisodeRecord]) -> String {
     for line in report.not_run_lines() {
         let _ = write!(s, "<p><b>{}</b></p>", esc(&line));
     }
+    if report.robots.len() > 1 {
+        s.push_str(
+            "<table><tr><th>robot</th><th>episodes</th><th>success</th><th>95 % interval</th>\
+             <th>seg IoU</th><th>seg acc@0.5</th><th>sim faults</th></tr>",
+        );
+        for r in &report.robots {
+            let _ = write!(
+                s,
+                "<tr><td>{}</td><td>{}</td><td>{}</td></tr>",
+                esc(&r.robot),
+                r.episodes,
+                r.cells().join("</td><td>")
+            );
+        }
+        s.push_str("</table>");
+    }
     s.push_str(
         "<table><tr><th>object</th><th>part</th><th>robot</th><th>episodes</th><th>success</th>\
          <th>95 % interval</th><th>seg IoU</th><th>seg acc@0.5</th><th>sim faults</th><th>failures</th></tr>",
@@ -220,20 +236,12 @@ pub fn page(report: &Report, records: &[EpisodeRecord]) -> String {
     for o in &report.objects {
         let _ = write!(
             s,
-            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}/{} ({:.1} %)</td><td>{:.1}–{:.1} %</td>\
-             <td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
             esc(&o.object),
             esc(&o.part),
             esc(&o.robot_label()),
             o.episodes,
-            o.successes,
-            o.episodes,
-            100.0 * o.success_rate(),
-            100.0 * o.success_interval.0,
-            100.0 * o.success_interval.1,
-            o.mean_seg_iou.map_or("-".into(), |v| format!("{v:.3}")),
-            o.seg_accuracy.map_or("-".into(), |v| format!("{:.0} %", 100.0 * v)),
-            o.sim_faults,
+            o.cells().join("</td><td>"),
             esc(&o.failure_list(": ", ", "))
         );
     }

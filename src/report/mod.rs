@@ -79,6 +79,18 @@ impl ObjectSummary {
         self.successes as f64 / self.episodes.max(1) as f64
     }
 
+    /// Its success, interval, seg IoU, seg accuracy and sim-fault cells ([`outcome_cells`]).
+    pub(crate) fn cells(&self) -> [String; 5] {
+        outcome_cells(
+            self.successes,
+            self.episodes,
+            self.success_interval,
+            self.mean_seg_iou,
+            self.seg_accuracy,
+            self.sim_faults,
+        )
+    }
+
     /// The failure counts as `reason{kv}count`, joined by `sep` ("-" when there are none).
     pub fn failure_list(&self, kv: &str, sep: &str) -> String {
         if self.failures.is_empty() {
@@ -90,6 +102,107 @@ impl ObjectSummary {
             .collect::<Vec<_>>()
             .join(sep)
     }
+}
+
+/// Overall numbers of one robot (on one engine), so a run of several robots reads side by side.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct RobotSummary {
+    /// The robot, with its engine as the per-object rows name it.
+    pub robot: String,
+    pub episodes: usize,
+    pub successes: usize,
+    /// Wilson 95 % interval of the success rate.
+    pub success_interval: (f64, f64),
+    pub sim_faults: usize,
+    pub mean_seg_iou: Option<f64>,
+    pub seg_accuracy: Option<f64>,
+}
+
+impl RobotSummary {
+    pub fn success_rate(&self) -> f64 {
+        self.successes as f64 / self.episodes.max(1) as f64
+    }
+
+    /// Its success, interval, seg IoU, seg accuracy and sim-fault cells ([`outcome_cells`]).
+    pub(crate) fn cells(&self) -> [String; 5] {
+        outcome_cells(
+            self.successes,
+            self.episodes,
+            self.success_interval,
+            self.mean_seg_iou,
+            self.seg_accuracy,
+            self.sim_faults,
+        )
+    }
+
+    /// "robot: k/n (x %, 95 % interval a–b %), sim faults m, seg IoU v".
+    pub fn line(&self) -> String {
+        format!(
+            "{}: {}/{} ({:.1} %, 95 % interval {:.1}–{:.1} %), sim faults {}, mean seg IoU {}",
+            self.robot,
+            self.successes,
+            self.episodes,
+            100.0 * self.success_rate(),
+            100.0 * self.success_interval.0,
+            100.0 * self.success_interval.1,
+            self.sim_faults,
+            self.mean_seg_iou
+                .map_or("-".to_string(), |v| format!("{v:.3}"))
+        )
+    }
+}
+
+/// The cells a table row of successes shares after its labels and episode count: success as
+/// "k/n (x %)", its 95 % interval, mean seg IoU, seg accuracy@0.5 and sim faults.
+pub(crate) fn outcome_cells(
+    successes: usize,
+    episodes: usize,
+    interval: (f64, f64),
+    mean_seg_iou: Option<f64>,
+    seg_accuracy: Option<f64>,
+    sim_faults: usize,
+) -> [String; 5] {
+    [
+        format!(
+            "{successes}/{episodes} ({:.1} %)",
+            100.0 * successes as f64 / episodes.max(1) as f64
+        ),
+        format!("{:.1}–{:.1} %", 100.0 * interval.0, 100.0 * interval.1),
+        mean_seg_iou.map_or("-".to_string(), |v| format!("{v:.3}")),
+        seg_accuracy.map_or("-".to_string(), |v| format!("{:.0} %", 100.0 * v)),
+        sim_faults.to_string(),
+    ]
+}
+
+/// One summary per robot label (robot, and engine where the rows name it), in name order.
+pub fn summarize_robots(records: &[EpisodeRecord]) -> Vec<RobotSummary> {
+    let engines: std::collections::BTreeSet<&str> =
+        records.iter().map(|r| r.engine.as_str()).collect();
+    let mut groups: BTreeMap<String, Vec<&EpisodeRecord>> = BTreeMap::new();
+    for r in records {
+        let label = if engines.len() > 1 || r.engine != "rapier" {
+            format!("{} ({})", r.robot, r.engine)
+        } else {
+            r.robot.clone()
+        };
+        groups.entry(label).or_default().push(r);
+    }
+    groups
+        .into_iter()
+        .map(|(robot, rs)| {
+            let ious: Vec<f64> = rs.iter().filter_map(|r| r.seg_iou).collect();
+            let successes = rs.iter().filter(|r| r.success).count();
+            RobotSummary {
+                robot,
+                episodes: rs.len(),
+                successes,
+                success_interval: wilson_interval(successes, rs.len()),
+                sim_faults: count_sim_faults(rs.iter().copied()),
+                mean_seg_iou: mean(&ious),
+                seg_accuracy: seg_accuracy(&ious),
+            }
+        })
+        .collect()
 }
 
 /// Text made safe for XML/HTML character data and attribute values.
@@ -170,6 +283,9 @@ pub struct Report {
     /// The overall numbers as the paper states them.
     pub headline: String,
     pub objects: Vec<ObjectSummary>,
+    /// The overall numbers per robot (reports from before it: none).
+    #[serde(default)]
+    pub robots: Vec<RobotSummary>,
     /// The scenario's `[thresholds]`, which `compare` applies to this run as a candidate.
     #[serde(default)]
     pub thresholds: crate::scenario::ScenarioThresholds,
@@ -205,6 +321,7 @@ impl Report {
                 100.0 * PAPER_GRASP_SUCCESS
             ),
             objects: summarize(records),
+            robots: summarize_robots(records),
             thresholds: Default::default(),
             unavailable_robots: Vec::new(),
             agreement: agreement::agreement(records),
@@ -263,6 +380,11 @@ impl Report {
             self.mean_seg_iou
                 .map_or("-".to_string(), |v| format!("{v:.3}"))
         );
+        if self.robots.len() > 1 {
+            for r in &self.robots {
+                let _ = writeln!(s, "  {}", r.line());
+            }
+        }
         for line in self.not_run_lines() {
             let _ = writeln!(s, "{line}");
         }
@@ -294,31 +416,38 @@ impl Report {
             let _ = writeln!(s, "> {line}\n");
         }
         let _ = writeln!(s, "{}\n", self.outcome_line());
+        if self.robots.len() > 1 {
+            let _ = writeln!(
+                s,
+                "| robot | episodes | success | 95 % interval | seg IoU | seg acc@0.5 | sim faults |"
+            );
+            let _ = writeln!(s, "|---|---|---|---|---|---|---|");
+            for r in &self.robots {
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {} |",
+                    r.robot,
+                    r.episodes,
+                    r.cells().join(" | ")
+                );
+            }
+            let _ = writeln!(s);
+        }
         let _ = writeln!(
             s,
             "| object | part | robot | episodes | success | 95 % interval | seg IoU | seg acc@0.5 | sim faults | failures |"
         );
         let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|");
         for o in &self.objects {
-            let failures = o.failure_list(": ", ", ");
             let _ = writeln!(
                 s,
-                "| {} | {} | {} | {} | {}/{} ({:.1} %) | {:.1}–{:.1} % | {} | {} | {} | {} |",
+                "| {} | {} | {} | {} | {} | {} |",
                 o.object,
                 o.part,
                 o.robot_label(),
                 o.episodes,
-                o.successes,
-                o.episodes,
-                100.0 * o.success_rate(),
-                100.0 * o.success_interval.0,
-                100.0 * o.success_interval.1,
-                o.mean_seg_iou
-                    .map_or("-".to_string(), |v| format!("{v:.3}")),
-                o.seg_accuracy
-                    .map_or("-".to_string(), |v| format!("{:.0} %", 100.0 * v)),
-                o.sim_faults,
-                failures
+                o.cells().join(" | "),
+                o.failure_list(": ", ", ")
             );
         }
         if let Some(a) = &self.agreement {

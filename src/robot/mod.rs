@@ -548,6 +548,11 @@ pub struct ControlSpec {
     pub arm_damping: f64,
     pub finger_stiffness: f64,
     pub finger_damping: f64,
+    /// Stiffness of the thumb's servos (N·m/rad), where it differs from the other fingers' (same
+    /// damping). A hand whose thumb is held as a post while the fingers close needs it stiffer than
+    /// fingers that must give on contact; unset, the thumb's servos are the fingers'.
+    #[serde(default)]
+    pub thumb_stiffness: Option<f64>,
     /// Reflected drive inertia per joint: kg·m² for arm joints, kg for fingers (MuJoCo's `armature`).
     pub arm_armature: f64,
     pub finger_armature: f64,
@@ -830,6 +835,22 @@ impl Robot {
             IkKind::Numeric => Box::new(DlsIk::default()),
             IkKind::UrAnalytic => Box::new(UrAnalyticIk::new(&self.model, &self.arm)?),
         })
+    }
+
+    /// Position-servo stiffness and damping of a joint: the arm's, a finger's, or the thumb's.
+    pub fn servo_gains(&self, joint: &Joint) -> (f64, f64) {
+        let c = &self.control;
+        if !self.is_finger_joint(joint) {
+            return (c.arm_stiffness, c.arm_damping);
+        }
+        let on_thumb = joint.dof.is_some_and(|d| {
+            self.dexterous()
+                .is_some_and(|h| h.fingers.iter().any(|f| f.thumb && f.dofs.contains(&d)))
+        });
+        match c.thumb_stiffness {
+            Some(k) if on_thumb => (k, c.finger_damping),
+            _ => (c.finger_stiffness, c.finger_damping),
+        }
     }
 
     /// Whether `joint` drives a gripper finger.
