@@ -68,11 +68,7 @@ fn default_engine() -> String {
 impl ObjectSummary {
     /// The robot, with the engine when it is not the default one or the run mixed engines.
     pub fn robot_label(&self) -> String {
-        if self.show_engine || self.engine != "rapier" {
-            format!("{} ({})", self.robot, self.engine)
-        } else {
-            self.robot.clone()
-        }
+        robot_label(&self.robot, &self.engine, self.show_engine)
     }
 
     pub fn success_rate(&self) -> f64 {
@@ -180,12 +176,10 @@ pub fn summarize_robots(records: &[EpisodeRecord]) -> Vec<RobotSummary> {
         records.iter().map(|r| r.engine.as_str()).collect();
     let mut groups: BTreeMap<String, Vec<&EpisodeRecord>> = BTreeMap::new();
     for r in records {
-        let label = if engines.len() > 1 || r.engine != "rapier" {
-            format!("{} ({})", r.robot, r.engine)
-        } else {
-            r.robot.clone()
-        };
-        groups.entry(label).or_default().push(r);
+        groups
+            .entry(robot_label(&r.robot, &r.engine, engines.len() > 1))
+            .or_default()
+            .push(r);
     }
     groups
         .into_iter()
@@ -203,6 +197,16 @@ pub fn summarize_robots(records: &[EpisodeRecord]) -> Vec<RobotSummary> {
             }
         })
         .collect()
+}
+
+/// A robot's name in the report's rows, with the engine when it is not the default one or the run
+/// mixed engines (`show_engine`).
+fn robot_label(robot: &str, engine: &str, show_engine: bool) -> String {
+    if show_engine || engine != "rapier" {
+        format!("{robot} ({engine})")
+    } else {
+        robot.to_string()
+    }
 }
 
 /// Text made safe for XML/HTML character data and attribute values.
