@@ -531,13 +531,12 @@ fn apply_engine(scenario: &mut Scenario, engine: RunEngineArg) -> Result<()> {
         RunEngineArg::Mujoco => vec![EngineKind::Mujoco],
         RunEngineArg::Both => vec![EngineKind::Rapier, EngineKind::Mujoco],
     };
-    if let Some(missing) = wanted.iter().find(|e| !e.available()) {
+    if wanted.iter().any(|e| !e.available()) {
         anyhow::bail!(
-            "--engine {}: this build has no {} (run scripts/install-mujoco.sh, then build with \
-             `--features mujoco`)",
+            "--engine {}: {}",
             clap::ValueEnum::to_possible_value(&engine)
                 .map_or("?".into(), |v| v.get_name().to_string()),
-            missing.name()
+            EngineKind::MUJOCO_MISSING
         );
     }
     match wanted.as_slice() {
@@ -699,9 +698,19 @@ fn read_manifest(run: &Path) -> Option<serde_json::Value> {
         .and_then(|t| serde_json::from_str(&t).ok())
 }
 
-/// The report of a run's records, holding what its manifest says about the scenario: the
-/// `[thresholds]` it declared and the robots it could not run.
+/// Episodes already in a run's episodes.jsonl (0 when there is none yet), so a resumed run's clock
+/// counts only the episodes this invocation ran.
+fn read_episode_count(episodes: &Path) -> usize {
+    report::read_episodes(episodes).map_or(0, |r| r.len())
+}
+
+/// The report of a run's records, holding what its manifest says about the scenario (the
+/// `[thresholds]` it declared and the robots it could not run) and the wall clock the run's own
+/// report.json kept.
 fn report_of(run: &Path, records: &[partgrasp::episode::EpisodeRecord]) -> report::Report {
+    let clock = report::Report::load(&run.join("report.json"))
+        .ok()
+        .and_then(|r| r.timings.run);
     let manifest = read_manifest(run);
     let field = |key: &str| manifest.as_ref().map(|m| m[key].clone());
     report::Report::new(records)
@@ -715,6 +724,7 @@ fn report_of(run: &Path, records: &[partgrasp::episode::EpisodeRecord]) -> repor
                 .and_then(|v| serde_json::from_value(v).ok())
                 .unwrap_or_default(),
         )
+        .with_clock(clock)
 }
 
 /// A run directory's report (rebuilt from its episodes), or a report.json as written.
@@ -984,6 +994,14 @@ fn run(args: RunArgs) -> Result<()> {
     if let Some(filter) = &only {
         scenario.retain_matching(filter);
     }
+    // A scenario on an engine this build lacks is a run error before any episode, not a fault of each.
+    if scenario.specs.iter().any(|s| !s.engine.available()) {
+        anyhow::bail!(
+            "{}: engine = \"mujoco\": {}",
+            scenario.path.display(),
+            EngineKind::MUJOCO_MISSING
+        );
+    }
     let dir = match &resume {
         Some(dir) => dir.clone(),
         None => out.unwrap_or_else(|| runs.join(&scenario.name).join(timestamp())),
@@ -1043,21 +1061,30 @@ fn run(args: RunArgs) -> Result<()> {
         ));
         bar.inc(1);
     };
+    let started = std::time::Instant::now();
+    let before = read_episode_count(&episodes);
     let records = if resume.is_some() {
         scenario.resume(&episodes, on_done)?
     } else {
         scenario.run(&episodes, on_done)?
     };
     bar.finish_and_clear();
+    let clock = report::timings::RunClock {
+        wall_s: started.elapsed().as_secs_f64(),
+        threads: rayon::current_num_threads(),
+        episodes: records.len().saturating_sub(before),
+    };
     let summary = report::Report::new(&records)
         .with_thresholds(scenario.thresholds)
-        .with_unavailable(scenario.unavailable_robots.clone());
+        .with_unavailable(scenario.unavailable_robots.clone())
+        .with_clock(Some(clock));
     summary.write(&dir, &records)?;
     if json {
         println!("{}", serde_json::to_string_pretty(&summary.objects)?);
     } else if !quiet {
         print!("{}", summary.table());
         println!("{}", summary.headline);
+        println!("timing: {}", summary.timings.clock_line());
         println!("episodes: {}", episodes.display());
     }
     Ok(())

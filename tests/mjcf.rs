@@ -87,7 +87,7 @@ fn mujoco_without_the_feature_is_a_clear_error() {
         )
         .err()
         .expect("no MuJoCo in this build");
-    assert!(err.to_string().contains("--features mujoco"), "{err}");
+    assert!(err.to_string().contains("--engine rapier"), "{err}");
     let out = common::partgrasp()
         .args([
             "run",
@@ -102,7 +102,46 @@ fn mujoco_without_the_feature_is_a_clear_error() {
         .unwrap();
     assert!(!out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(stderr.contains("install-mujoco.sh"), "{stderr}");
+    assert!(stderr.contains("this build has no MuJoCo"), "{stderr}");
+}
+
+/// The shipped scenarios name MuJoCo; a rapier-only build refuses them up front (a run error, exit
+/// non-zero, no episode scored) and says how to get MuJoCo or run on rapier.
+#[cfg(not(feature = "mujoco"))]
+#[test]
+fn a_scenario_on_mujoco_in_a_rapier_only_build_is_a_run_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let out = common::partgrasp()
+        .args(["run", "scenarios/smoke.toml", "--quiet", "--out"])
+        .arg(&run)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("smoke.toml"), "{stderr}");
+    assert!(stderr.contains("--engine rapier"), "{stderr}");
+    assert!(!run.join("episodes.jsonl").exists());
+    // ... and runs on rapier when asked.
+    let out = common::partgrasp()
+        .args([
+            "run",
+            "scenarios/smoke.toml",
+            "--engine",
+            "rapier",
+            "--only",
+            "mug",
+            "--quiet",
+            "--out",
+        ])
+        .arg(&run)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }
 
 #[test]

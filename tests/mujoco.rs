@@ -1,5 +1,5 @@
-//! MuJoCo behind the same `PhysicsEngine` seam (feature `mujoco`; `scripts/install-mujoco.sh` installs
-//! the library): the validation scenes with rapier's tolerances, determinism, and `--engine both`.
+//! MuJoCo behind the same `PhysicsEngine` seam (feature `mujoco`, on by default; the build finds or
+//! fetches the library): the validation scenes with rapier's tolerances, determinism, and `--engine both`.
 #![cfg(feature = "mujoco")]
 
 mod common;

@@ -99,13 +99,20 @@ impl Default for PhysicsSettings {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum EngineKind {
-    #[default]
+    /// rapier3d, the pure-Rust engine: the one a `--no-default-features` build has.
     Rapier,
-    /// MuJoCo 3.17 (cargo feature `mujoco`; `scripts/install-mujoco.sh` fetches the library).
+    /// MuJoCo 3.17, the evaluation's default (cargo feature `mujoco`, on by default; the build finds or
+    /// fetches the library, see build.rs).
+    #[default]
     Mujoco,
 }
 
 impl EngineKind {
+    /// What a build without the engine tells the user.
+    pub const MUJOCO_MISSING: &'static str =
+        "this build has no MuJoCo: build with the default features (the build finds or fetches MuJoCo \
+         3.17.0 itself; see scripts/find-mujoco.py), or run with `--engine rapier`";
+
     pub fn name(&self) -> &'static str {
         match self {
             EngineKind::Rapier => "rapier",
@@ -135,10 +142,7 @@ impl EngineKind {
             EngineKind::Mujoco => Ok(Box::new(MujocoEngine::new(scene, robot, q0, settings)?)),
             #[cfg(not(feature = "mujoco"))]
             EngineKind::Mujoco => Err(crate::error::Error::Physics {
-                message:
-                    "this build has no MuJoCo: run scripts/install-mujoco.sh, then build with \
-                          `--features mujoco`"
-                        .into(),
+                message: Self::MUJOCO_MISSING.into(),
             }),
         }
     }

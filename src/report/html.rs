@@ -287,6 +287,7 @@ pub fn page(report: &Report, records: &[EpisodeRecord]) -> String {
             s.push_str("</table>");
         }
     }
+    s.push_str(&timings_table(&report.timings));
     let _ = writeln!(
         s,
         "<h2>Success per object (bars: rate; whiskers: Wilson 95 % interval)</h2>{}\
@@ -297,5 +298,32 @@ pub fn page(report: &Report, records: &[EpisodeRecord]) -> String {
         failure_stacks(report),
         iou_vs_success(records)
     );
+    s
+}
+
+/// The stage × (all, each robot) table of medians and totals, under the run's clock line.
+fn timings_table(t: &super::timings::Timings) -> String {
+    let mut s = format!(
+        "<h2>Timings</h2><p>{}.</p><table><tr><th>stage</th><th>median (ms)</th><th>total (s)</th>",
+        esc(&t.clock_line())
+    );
+    for r in &t.robots {
+        let _ = write!(s, "<th>{} median (ms)</th>", esc(&r.robot));
+    }
+    s.push_str("</tr>");
+    for (k, st) in t.stages.iter().enumerate() {
+        let _ = write!(
+            s,
+            "<tr><td>{}</td><td>{:.0}</td><td>{:.1}</td>",
+            st.stage.name(),
+            st.median_ms,
+            st.total_s
+        );
+        for r in &t.robots {
+            let _ = write!(s, "<td>{:.0}</td>", r.stages[k].median_ms);
+        }
+        s.push_str("</tr>");
+    }
+    s.push_str("</table>");
     s
 }

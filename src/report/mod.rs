@@ -14,6 +14,7 @@ use crate::error::{Error, Result};
 pub mod agreement;
 pub mod compare;
 pub mod html;
+pub mod timings;
 
 /// The UniPart paper's real-robot numbers (`facts.md`): part-segmentation accuracy and grasp success.
 pub const PAPER_SEGMENTATION_ACCURACY: f64 = 0.905;
@@ -299,6 +300,9 @@ pub struct Report {
     /// Cross-engine agreement, when the run holds every episode on two engines (`--engine both`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub agreement: Option<agreement::Agreement>,
+    /// Per-stage times, and the run's wall clock when the run itself wrote the report.
+    #[serde(default)]
+    pub timings: timings::Timings,
 }
 
 impl Report {
@@ -329,7 +333,14 @@ impl Report {
             thresholds: Default::default(),
             unavailable_robots: Vec::new(),
             agreement: agreement::agreement(records),
+            timings: timings::Timings::new(records),
         }
+    }
+
+    /// The same report, with the wall clock of the run that produced `records`.
+    pub fn with_clock(mut self, clock: Option<timings::RunClock>) -> Self {
+        self.timings.run = clock;
+        self
     }
 
     /// The same report, noting robots that did not run.
@@ -457,6 +468,7 @@ impl Report {
         if let Some(a) = &self.agreement {
             let _ = writeln!(s, "\n{}", a.markdown());
         }
+        let _ = write!(s, "\n{}", self.timings.markdown());
         s
     }
 

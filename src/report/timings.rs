@@ -1,0 +1,219 @@
+//! Where a run's time went: each stage's total and median over the episodes, overall and per robot,
+//! and — from the run that wrote the report — its wall time, worker threads and episodes per second.
+//! Stage times are per episode and measured inside the workers, so their totals add up to more than the
+//! wall time on several threads.
+
+use std::fmt::Write;
+
+use serde::{Deserialize, Serialize};
+
+use crate::episode::EpisodeRecord;
+
+/// The timed stages of an episode (`Total` is the whole episode).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Stage {
+    Settle,
+    Capture,
+    Segment,
+    Grasp,
+    Plan,
+    Execute,
+    Total,
+}
+
+impl Stage {
+    /// In pipeline order.
+    pub const ALL: [Stage; 7] = [
+        Stage::Settle,
+        Stage::Capture,
+        Stage::Segment,
+        Stage::Grasp,
+        Stage::Plan,
+        Stage::Execute,
+        Stage::Total,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Stage::Settle => "settle",
+            Stage::Capture => "capture",
+            Stage::Segment => "segment",
+            Stage::Grasp => "grasp",
+            Stage::Plan => "plan",
+            Stage::Execute => "execute",
+            Stage::Total => "total",
+        }
+    }
+
+    /// This stage's time in one episode's record (ms).
+    pub fn ms(self, r: &EpisodeRecord) -> f64 {
+        match self {
+            Stage::Settle => r.settle_ms,
+            Stage::Capture => r.capture_ms,
+            Stage::Segment => r.segment_ms,
+            Stage::Grasp => r.grasp_ms,
+            Stage::Plan => r.plan_ms,
+            Stage::Execute => r.execute_ms,
+            Stage::Total => r.total_ms,
+        }
+    }
+}
+
+/// One stage over a set of episodes.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct StageTiming {
+    pub stage: Stage,
+    /// Summed over the episodes (s).
+    pub total_s: f64,
+    /// Median over the episodes (ms).
+    pub median_ms: f64,
+}
+
+/// The stages of one robot's episodes.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct RobotTimings {
+    pub robot: String,
+    pub episodes: usize,
+    pub stages: Vec<StageTiming>,
+}
+
+/// How the run itself was timed (absent from a report rebuilt from episodes alone).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+pub struct RunClock {
+    /// Wall time of the command that ran the episodes (s); a resumed run counts its last invocation.
+    pub wall_s: f64,
+    pub threads: usize,
+    /// Episodes that invocation ran.
+    pub episodes: usize,
+}
+
+impl RunClock {
+    pub fn episodes_per_second(&self) -> f64 {
+        self.episodes as f64 / self.wall_s.max(1e-9)
+    }
+}
+
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
+pub struct Timings {
+    pub stages: Vec<StageTiming>,
+    pub robots: Vec<RobotTimings>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub run: Option<RunClock>,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        (v[n / 2 - 1] + v[n / 2]) / 2.0
+    }
+}
+
+fn stages_of(records: &[&EpisodeRecord]) -> Vec<StageTiming> {
+    Stage::ALL
+        .iter()
+        .map(|&stage| {
+            let ms: Vec<f64> = records.iter().map(|r| stage.ms(r)).collect();
+            StageTiming {
+                stage,
+                total_s: ms.iter().sum::<f64>() / 1000.0,
+                median_ms: median(ms),
+            }
+        })
+        .collect()
+}
+
+impl Timings {
+    pub fn new(records: &[EpisodeRecord]) -> Self {
+        let all: Vec<&EpisodeRecord> = records.iter().collect();
+        let mut robots: Vec<&str> = records.iter().map(|r| r.robot.as_str()).collect();
+        robots.sort_unstable();
+        robots.dedup();
+        Timings {
+            stages: stages_of(&all),
+            robots: robots
+                .into_iter()
+                .map(|robot| {
+                    let mine: Vec<&EpisodeRecord> =
+                        all.iter().copied().filter(|r| r.robot == robot).collect();
+                    RobotTimings {
+                        robot: robot.to_string(),
+                        episodes: mine.len(),
+                        stages: stages_of(&mine),
+                    }
+                })
+                .collect(),
+            run: None,
+        }
+    }
+
+    /// "wall 84.2 s, 2 threads, 4.75 episodes/s" (or that the report has no clock).
+    pub fn clock_line(&self) -> String {
+        match &self.run {
+            Some(c) => format!(
+                "{} episodes in {:.1} s wall on {} thread{}: {:.2} episodes/s",
+                c.episodes,
+                c.wall_s,
+                c.threads,
+                if c.threads == 1 { "" } else { "s" },
+                c.episodes_per_second()
+            ),
+            None => "no wall clock (report rebuilt from episodes)".to_string(),
+        }
+    }
+
+    /// Markdown: the clock line, then a stage × (all, each robot) table of medians and totals.
+    pub fn markdown(&self) -> String {
+        let mut s = String::new();
+        let _ = writeln!(s, "## Timings\n\n{}.\n", self.clock_line());
+        let mut header = "| stage | median (ms) | total (s) |".to_string();
+        let mut rule = "|---|---|---|".to_string();
+        for r in &self.robots {
+            let _ = write!(header, " {} median (ms) |", r.robot);
+            rule.push_str("---|");
+        }
+        let _ = writeln!(s, "{header}\n{rule}");
+        for (k, st) in self.stages.iter().enumerate() {
+            let _ = write!(
+                s,
+                "| {} | {:.0} | {:.1} |",
+                st.stage.name(),
+                st.median_ms,
+                st.total_s
+            );
+            for r in &self.robots {
+                let _ = write!(s, " {:.0} |", r.stages[k].median_ms);
+            }
+            let _ = writeln!(s);
+        }
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn medians_of_odd_even_and_empty_sets() {
+        assert_eq!(median(vec![3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median(vec![4.0, 1.0, 3.0, 2.0]), 2.5);
+        assert_eq!(median(Vec::new()), 0.0);
+    }
+
+    #[test]
+    fn episodes_per_second_is_episodes_over_wall_time() {
+        let c = RunClock {
+            wall_s: 4.0,
+            threads: 2,
+            episodes: 20,
+        };
+        assert_eq!(c.episodes_per_second(), 5.0);
+    }
+}
