@@ -1,7 +1,9 @@
-//! Same scenario and seed → the same episodes, bit for bit, whatever the thread count.
+//! Same scenario and seed → the same episodes, bit for bit, whatever the thread count: on MuJoCo (the
+//! shipped scenarios' engine) and on rapier.
 
 mod common;
 
+use partgrasp::physics::EngineKind;
 use partgrasp::scenario::Scenario;
 use serde_json::Value;
 
@@ -42,9 +44,27 @@ fn two_runs_give_identical_episodes_across_thread_counts() {
     let two = run_in_pool(&scenario, 2, b.path());
     assert_eq!(one.len(), 3);
     assert_eq!(one, two);
-    // The runs did real work: physics time advanced and grasps were attempted.
+    // The runs did real work on MuJoCo: physics time advanced and grasps were attempted.
     assert!(
-        one.iter().all(|r| r["sim_time_s"].as_f64().unwrap() > 1.0),
+        one.iter()
+            .all(|r| r["sim_time_s"].as_f64().unwrap() > 1.0 && r["engine"] == "mujoco"),
+        "{one:?}"
+    );
+}
+
+#[test]
+fn rapier_episodes_are_identical_across_thread_counts() {
+    let mut scenario = Scenario::load(&common::root().join("scenarios/smoke.toml")).unwrap();
+    scenario.specs.retain(|s| s.placement == 0);
+    scenario.set_engine(EngineKind::Rapier);
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let one = run_in_pool(&scenario, 1, a.path());
+    let two = run_in_pool(&scenario, 2, b.path());
+    assert_eq!(one.len(), 3);
+    assert_eq!(one, two);
+    assert!(
+        one.iter()
+            .all(|r| r["sim_time_s"].as_f64().unwrap() > 1.0 && r["engine"] == "rapier"),
         "{one:?}"
     );
 }
@@ -106,8 +126,9 @@ fn ur5e_shadow_episodes_are_identical_across_thread_counts() {
     let two = run_in_pool(&scenario, 2, b.path());
     assert_eq!(one, two);
     assert!(
-        one.iter()
-            .all(|r| r["robot"] == "ur5e_shadow" && r["cloud_points"].as_u64().unwrap() > 100),
+        one.iter().all(|r| r["robot"] == "ur5e_shadow"
+            && r["engine"] == "mujoco"
+            && r["cloud_points"].as_u64().unwrap() > 100),
         "{one:?}"
     );
 }

@@ -472,25 +472,36 @@ fn grasp20_with_the_oracle_on(robot: &str) -> partgrasp::report::Report {
     report
 }
 
-/// The reference evaluation itself on the Franka (200 episodes, ~4 min release / longer in the test
-/// profile on 2 cores): `.ci/run` runs it with `--ignored`.
+/// The reference evaluation itself on the Franka, on grasp20's engine (MuJoCo): 200 episodes, about
+/// 1.5 min in the test profile on 2 cores; `.ci/run` runs it with `--ignored`. Its issue's target is
+/// 90 % (180/200 when MuJoCo became the default) with at most 1 % sim faults (1 then).
 #[test]
 #[ignore]
-fn grasp20_with_the_oracle_reaches_80_percent() {
+fn grasp20_with_the_oracle_reaches_90_percent() {
     let report = grasp20_with_the_oracle_on("franka_panda");
-    assert!(report.success_rate >= 0.8, "{}", report.headline);
-    // The physics issue's bound: at most 2 % of the episodes are sim faults (2 today).
-    assert!(report.sim_faults <= 4, "{} sim faults", report.sim_faults);
+    assert!(
+        report.objects.iter().all(|o| o.engine == "mujoco"),
+        "{}",
+        report.table()
+    );
+    assert!(report.success_rate >= 0.9, "{}", report.headline);
+    assert!(report.sim_faults <= 2, "{} sim faults", report.sim_faults);
 }
 
-/// The UR5e + Shadow Hand's 200 grasp20 episodes with the oracle reach its issue's 70 % (143/200 when
-/// measured). About 33 min in release on 2 cores, so `.ci/run` leaves it out (the CI budget is 90
-/// min); `cargo test --release --test library -- --ignored grasp20_shadow` runs it.
+/// The UR5e + Shadow Hand's 200 grasp20 episodes with the oracle on MuJoCo: 156/200 = 78.0 % when
+/// MuJoCo became the default, against the engine issue's 80 % (open: the hand's own fidelity work is
+/// its own issue), so this guards the measured level; at most 1 % sim faults (2 then).
 #[test]
 #[ignore]
-fn grasp20_shadow_hand_with_the_oracle_reaches_70_percent() {
+fn grasp20_shadow_hand_with_the_oracle_holds_its_mujoco_level() {
     let report = grasp20_with_the_oracle_on("ur5e_shadow");
-    assert!(report.success_rate >= 0.7, "{}", report.headline);
+    assert!(
+        report.objects.iter().all(|o| o.engine == "mujoco"),
+        "{}",
+        report.table()
+    );
+    assert!(report.success_rate >= 0.78, "{}", report.headline);
+    assert!(report.sim_faults <= 2, "{} sim faults", report.sim_faults);
 }
 
 /// CI-sized: the 20 objects once each. A regression guard on the deterministic outcome.

@@ -110,6 +110,8 @@ layout = "{root}/scenes/tabletop.toml"
 objects_dir = "{root}/scenes/objects"
 robots_dir = "{root}/robots"
 robots = ["franka_panda"]
+# rapier: the weakened-setting test below uses rapier's contact-softness trap (dependencies.md).
+engine = "rapier"
 prompt_forms = ["{{part}} of a {{object}}"]
 placements = 5
 

@@ -963,7 +963,9 @@ fn grips_out_of_reach_fall_back_to_twisted_ones() {
 /// allowance now). The spatula at placement 2 is the episode now: 0.7 N with 1 mm, 142 N with 4 mm.
 #[test]
 fn the_open_hand_arrives_clear_of_the_lying_handle_it_used_to_press() {
-    let (mut s, spec) = grasp20_episode("spatula", 2);
+    let (mut s, mut spec) = grasp20_episode("spatula", 2);
+    // Traced on rapier, whose stiff arm drove the thumb on through the handle's top.
+    spec.engine = partgrasp::physics::EngineKind::Rapier;
     let clear = s.run_one(&spec);
     s.settings.dexterous.open_max_penetration = s.settings.dexterous.max_penetration;
     let pressing = s.run_one(&spec);
@@ -1007,12 +1009,14 @@ fn a_pan_turning_in_a_grip_that_holds_is_scored_pivoted() {
 #[test]
 fn the_thumb_post_holds_against_the_fingers_squeeze() {
     use partgrasp::score::FailureReason;
-    let (mut s, spec) = grasp20_episode("pot_lid", 0);
+    let (mut s, mut spec) = grasp20_episode("pot_lid", 0);
     assert_eq!(
         (spec.placement_seed, spec.seed),
         (11029115124726035441, 16847922320451336422),
         "not grasp20's episode"
     );
+    // Traced and measured on rapier (thumb_stiffness was chosen there).
+    spec.engine = partgrasp::physics::EngineKind::Rapier;
     let stiff = s.run_one(&spec);
     let rig = s.rigs.get_mut("ur5e_shadow").unwrap();
     assert_eq!(rig.robot.control.thumb_stiffness, Some(40.0));

@@ -136,12 +136,14 @@ fn coupled_fingers_keep_a_squeezed_box_centred() {
 #[test]
 fn invariants_turn_a_soft_contact_episode_into_sim_fault() {
     let scenario = Scenario::load(&common::root().join("scenarios/smoke.toml")).unwrap();
-    let spec = scenario
+    let mut spec = scenario
         .specs
         .iter()
         .find(|s| s.episode_id.starts_with("hammer") && s.placement == 0)
         .unwrap()
         .clone();
+    // rapier's default contact softness is the trap this guards (dependencies.md).
+    spec.engine = EngineKind::Rapier;
     let stiff = scenario.run_one(&spec);
     assert!(stiff.success, "the reference episode succeeds: {stiff:?}");
     let bounds = EpisodeSettings::default().invariants;

@@ -203,7 +203,7 @@ pub fn summarize_robots(records: &[EpisodeRecord]) -> Vec<RobotSummary> {
 /// A robot's name in the report's rows, with the engine when it is not the default one or the run
 /// mixed engines (`show_engine`).
 fn robot_label(robot: &str, engine: &str, show_engine: bool) -> String {
-    if show_engine || engine != "rapier" {
+    if show_engine || engine != crate::physics::EngineKind::default().name() {
         format!("{robot} ({engine})")
     } else {
         robot.to_string()
