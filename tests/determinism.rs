@@ -33,40 +33,37 @@ fn run_in_pool(scenario: &Scenario, threads: usize, dir: &std::path::Path) -> Ve
     lines
 }
 
-#[test]
-fn two_runs_give_identical_episodes_across_thread_counts() {
+/// The smoke scenario's three placement-0 episodes on one and on two threads, on `engine` (None: the
+/// scenario's own, MuJoCo): identical, and real work was done there.
+fn smoke_is_identical_across_thread_counts(engine: Option<EngineKind>, expected: &str) {
     let mut scenario = Scenario::load(&common::root().join("scenarios/smoke.toml")).unwrap();
     // One placement per object keeps this test quick; all three objects and every stage still run.
     scenario.specs.retain(|s| s.placement == 0);
+    if let Some(engine) = engine {
+        scenario.set_engine(engine);
+    }
     assert_eq!(scenario.specs.len(), 3);
     let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     let one = run_in_pool(&scenario, 1, a.path());
     let two = run_in_pool(&scenario, 2, b.path());
     assert_eq!(one.len(), 3);
     assert_eq!(one, two);
-    // The runs did real work on MuJoCo: physics time advanced and grasps were attempted.
+    // The runs did real work: physics time advanced and grasps were attempted.
     assert!(
         one.iter()
-            .all(|r| r["sim_time_s"].as_f64().unwrap() > 1.0 && r["engine"] == "mujoco"),
+            .all(|r| r["sim_time_s"].as_f64().unwrap() > 1.0 && r["engine"] == expected),
         "{one:?}"
     );
 }
 
 #[test]
+fn two_runs_give_identical_episodes_across_thread_counts() {
+    smoke_is_identical_across_thread_counts(None, "mujoco");
+}
+
+#[test]
 fn rapier_episodes_are_identical_across_thread_counts() {
-    let mut scenario = Scenario::load(&common::root().join("scenarios/smoke.toml")).unwrap();
-    scenario.specs.retain(|s| s.placement == 0);
-    scenario.set_engine(EngineKind::Rapier);
-    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
-    let one = run_in_pool(&scenario, 1, a.path());
-    let two = run_in_pool(&scenario, 2, b.path());
-    assert_eq!(one.len(), 3);
-    assert_eq!(one, two);
-    assert!(
-        one.iter()
-            .all(|r| r["sim_time_s"].as_f64().unwrap() > 1.0 && r["engine"] == "rapier"),
-        "{one:?}"
-    );
+    smoke_is_identical_across_thread_counts(Some(EngineKind::Rapier), "rapier");
 }
 
 #[test]

@@ -478,14 +478,7 @@ fn grasp20_with_the_oracle_on(robot: &str) -> partgrasp::report::Report {
 #[test]
 #[ignore]
 fn grasp20_with_the_oracle_reaches_90_percent() {
-    let report = grasp20_with_the_oracle_on("franka_panda");
-    assert!(
-        report.objects.iter().all(|o| o.engine == "mujoco"),
-        "{}",
-        report.table()
-    );
-    assert!(report.success_rate >= 0.9, "{}", report.headline);
-    assert!(report.sim_faults <= 2, "{} sim faults", report.sim_faults);
+    assert_mujoco_level("franka_panda", 0.9);
 }
 
 /// The UR5e + Shadow Hand's 200 grasp20 episodes with the oracle on MuJoCo: 156/200 = 78.0 % when
@@ -494,13 +487,19 @@ fn grasp20_with_the_oracle_reaches_90_percent() {
 #[test]
 #[ignore]
 fn grasp20_shadow_hand_with_the_oracle_holds_its_mujoco_level() {
-    let report = grasp20_with_the_oracle_on("ur5e_shadow");
+    assert_mujoco_level("ur5e_shadow", 0.78);
+}
+
+/// grasp20 with the oracle for `robot` ran on MuJoCo, reached `min_success`, and had at most 1 % sim
+/// faults (2 of 200).
+fn assert_mujoco_level(robot: &str, min_success: f64) {
+    let report = grasp20_with_the_oracle_on(robot);
     assert!(
         report.objects.iter().all(|o| o.engine == "mujoco"),
         "{}",
         report.table()
     );
-    assert!(report.success_rate >= 0.78, "{}", report.headline);
+    assert!(report.success_rate >= min_success, "{}", report.headline);
     assert!(report.sim_faults <= 2, "{} sim faults", report.sim_faults);
 }
 

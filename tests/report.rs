@@ -409,3 +409,37 @@ fn a_run_of_two_robots_reports_each_robot_on_its_own_line() {
     assert_eq!(one.robots.len(), 1);
     assert!(!one.table().contains(&one.robots[0].line()));
 }
+
+/// A run's report carries its timings: every stage's median and total, per robot too, and the run's own
+/// clock (wall time, threads, episodes per second); `report` rebuilds keep that clock.
+#[test]
+fn a_runs_report_holds_its_stage_timings_and_wall_clock() {
+    use partgrasp::report::timings::Stage;
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = mug_scenario(dir.path(), "mug.toml", "");
+    let run = run_scenario(dir.path(), "run", &scenario);
+    let report = Report::load(&run.join("report.json")).unwrap();
+    let t = &report.timings;
+    assert_eq!(
+        t.stages.iter().map(|s| s.stage).collect::<Vec<_>>(),
+        Stage::ALL.to_vec()
+    );
+    let records = read_episodes(&run.join("episodes.jsonl")).unwrap();
+    let grasp_total: f64 = records.iter().map(|r| r.grasp_ms).sum::<f64>() / 1000.0;
+    assert!((t.stages[3].total_s - grasp_total).abs() < 1e-9);
+    assert!(t.stages[6].median_ms > 0.0, "{t:?}");
+    assert_eq!(t.robots.len(), 1);
+    assert_eq!(t.robots[0].episodes, 5);
+    let clock = t.run.expect("the run's own clock");
+    assert_eq!(clock.episodes, 5);
+    assert!(clock.threads >= 1 && clock.wall_s > 0.0);
+    let md = std::fs::read_to_string(run.join("report.md")).unwrap();
+    assert!(
+        md.contains("## Timings") && md.contains("| grasp |"),
+        "{md}"
+    );
+    let status = partgrasp().arg("report").arg(&run).status().unwrap();
+    assert!(status.success());
+    let rebuilt = Report::load(&run.join("report.json")).unwrap();
+    assert_eq!(rebuilt.timings.run, Some(clock));
+}

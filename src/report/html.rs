@@ -301,29 +301,20 @@ pub fn page(report: &Report, records: &[EpisodeRecord]) -> String {
     s
 }
 
-/// The stage × (all, each robot) table of medians and totals, under the run's clock line.
+/// The timings table ([`super::timings::Timings::cells`]) under the run's clock line.
 fn timings_table(t: &super::timings::Timings) -> String {
-    let mut s = format!(
-        "<h2>Timings</h2><p>{}.</p><table><tr><th>stage</th><th>median (ms)</th><th>total (s)</th>",
-        esc(&t.clock_line())
-    );
-    for r in &t.robots {
-        let _ = write!(s, "<th>{} median (ms)</th>", esc(&r.robot));
-    }
-    s.push_str("</tr>");
-    for (k, st) in t.stages.iter().enumerate() {
-        let _ = write!(
-            s,
-            "<tr><td>{}</td><td>{:.0}</td><td>{:.1}</td>",
-            st.stage.name(),
-            st.median_ms,
-            st.total_s
-        );
-        for r in &t.robots {
-            let _ = write!(s, "<td>{:.0}</td>", r.stages[k].median_ms);
-        }
-        s.push_str("</tr>");
-    }
-    s.push_str("</table>");
-    s
+    let (header, rows) = t.cells();
+    let row = |cells: &[String], tag: &str| -> String {
+        let cells: String = cells
+            .iter()
+            .map(|c| format!("<{tag}>{}</{tag}>", esc(c)))
+            .collect();
+        format!("<tr>{cells}</tr>")
+    };
+    let body: String = rows.iter().map(|r| row(r, "td")).collect();
+    format!(
+        "<h2>Timings</h2><p>{}.</p><table>{}{body}</table>",
+        esc(&t.clock_line()),
+        row(&header, "th")
+    )
 }

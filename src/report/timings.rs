@@ -168,29 +168,46 @@ impl Timings {
         }
     }
 
-    /// Markdown: the clock line, then a stage × (all, each robot) table of medians and totals.
+    /// The stage × (all, each robot) table as text cells: a header, then one row per stage with its
+    /// median and total over all episodes and its median per robot.
+    pub fn cells(&self) -> (Vec<String>, Vec<Vec<String>>) {
+        let mut header: Vec<String> = ["stage", "median (ms)", "total (s)"]
+            .map(String::from)
+            .into();
+        header.extend(
+            self.robots
+                .iter()
+                .map(|r| format!("{} median (ms)", r.robot)),
+        );
+        let rows = self
+            .stages
+            .iter()
+            .enumerate()
+            .map(|(k, st)| {
+                let mut row = vec![
+                    st.stage.name().to_string(),
+                    format!("{:.0}", st.median_ms),
+                    format!("{:.1}", st.total_s),
+                ];
+                row.extend(
+                    self.robots
+                        .iter()
+                        .map(|r| format!("{:.0}", r.stages[k].median_ms)),
+                );
+                row
+            })
+            .collect();
+        (header, rows)
+    }
+
+    /// Markdown: the clock line, then [`Self::cells`] as a table.
     pub fn markdown(&self) -> String {
-        let mut s = String::new();
-        let _ = writeln!(s, "## Timings\n\n{}.\n", self.clock_line());
-        let mut header = "| stage | median (ms) | total (s) |".to_string();
-        let mut rule = "|---|---|---|".to_string();
-        for r in &self.robots {
-            let _ = write!(header, " {} median (ms) |", r.robot);
-            rule.push_str("---|");
-        }
-        let _ = writeln!(s, "{header}\n{rule}");
-        for (k, st) in self.stages.iter().enumerate() {
-            let _ = write!(
-                s,
-                "| {} | {:.0} | {:.1} |",
-                st.stage.name(),
-                st.median_ms,
-                st.total_s
-            );
-            for r in &self.robots {
-                let _ = write!(s, " {:.0} |", r.stages[k].median_ms);
-            }
-            let _ = writeln!(s);
+        let (header, rows) = self.cells();
+        let mut s = format!("## Timings\n\n{}.\n\n", self.clock_line());
+        let _ = writeln!(s, "| {} |", header.join(" | "));
+        let _ = writeln!(s, "|{}", "---|".repeat(header.len()));
+        for row in rows {
+            let _ = writeln!(s, "| {} |", row.join(" | "));
         }
         s
     }
