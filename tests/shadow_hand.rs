@@ -1005,7 +1005,10 @@ fn a_pan_turning_in_a_grip_that_holds_is_scored_pivoted() {
 /// the fingers' servos (10 N·m/rad) it gave way as they squeezed. On grasp20's pot lid (traced at
 /// placement 1) the thumb sat 0.09 rad off its post, its pad slid 19 mm up the knob onto the rim and
 /// the hand rose without the lid. With the thumb's own stiffer servos (`thumb_stiffness`, 40 N·m/rad)
-/// the lid at placement 0 is lifted; with the fingers' it still comes away empty.
+/// the lid at placement 0 is lifted; with the fingers' it still comes away empty. Since the ring and
+/// little fingers' J4 axes were turned to the published +y (servoed at 0, so only rapier's solver basis
+/// changed), the lifted lid also touches the middle fingertip, and the verdict is wrong_part: the post
+/// is what this pins, so it asserts the lift.
 #[test]
 fn the_thumb_post_holds_against_the_fingers_squeeze() {
     use partgrasp::score::FailureReason;
@@ -1022,7 +1025,11 @@ fn the_thumb_post_holds_against_the_fingers_squeeze() {
     assert_eq!(rig.robot.control.thumb_stiffness, Some(40.0));
     rig.robot.control.thumb_stiffness = None;
     let soft = s.run_one(&spec);
-    assert!(stiff.success, "{stiff:?}");
+    assert!(
+        stiff.object_rise_m >= s.settings.score.min_rise
+            && stiff.failure != Some(FailureReason::Slipped),
+        "{stiff:?}"
+    );
     assert_eq!(soft.failure, Some(FailureReason::Slipped), "{soft:?}");
     assert!(soft.object_rise_m < 0.01, "{soft:?}");
 }
@@ -1056,4 +1063,161 @@ fn only_the_thumb_takes_the_thumb_stiffness() {
         assert_eq!(c, damping, "{}", j.name);
     }
     assert_eq!(thumb.joints.len(), 5);
+}
+
+/// One body of the published hand: its pose in the parent body and the axis of the joint it carries
+/// (in its own frame), from MuJoCo Menagerie's Shadow Hand E3M5 (`shadow_hand/right_hand.xml`, bodies
+/// `rh_*`, joint classes `knuckle` (axis 0 -1 0), `proximal`/`middle_distal`/`thproximal`/`thhub`/
+/// `thdistal` (1 0 0), `metacarpal` (0.573576 0 0.819152), `thbase` (0 0 -1), `thmiddle` (0 -1 0); RFJ4
+/// and LFJ4 override the knuckle's axis with 0 1 0).
+struct PublishedBody {
+    joint: &'static str,
+    pos: [f64; 3],
+    /// (w, x, y, z), as MuJoCo writes it (normalized on use).
+    quat: [f64; 4],
+    axis: [f64; 3],
+}
+
+const fn body(joint: &'static str, pos: [f64; 3], axis: [f64; 3]) -> PublishedBody {
+    PublishedBody {
+        joint,
+        pos,
+        quat: [1.0, 0.0, 0.0, 0.0],
+        axis,
+    }
+}
+
+const X: [f64; 3] = [1.0, 0.0, 0.0];
+
+/// A finger's published chain from the palm, its distal link in our model, and the distal length used
+/// for the compared tip point.
+fn published_finger(f: &str) -> (Vec<PublishedBody>, f64) {
+    let j = |n: &str| -> &'static str { Box::leak(format!("{f}{n}").into_boxed_str()) };
+    let knuckle_axis = if f == "RF" || f == "LF" {
+        [0.0, 1.0, 0.0]
+    } else {
+        [0.0, -1.0, 0.0]
+    };
+    let knuckle = match f {
+        "FF" => [0.033, 0.0, 0.095],
+        "MF" => [0.011, 0.0, 0.099],
+        "RF" => [-0.011, 0.0, 0.095],
+        _ => [0.0, 0.0, 0.06579], // on the little finger's metacarpal
+    };
+    let mut chain = Vec::new();
+    if f == "LF" {
+        chain.push(body(
+            j("J5"),
+            [-0.033, 0.0, 0.02071],
+            [0.573576, 0.0, 0.819152],
+        ));
+    }
+    chain.extend([
+        body(j("J4"), knuckle, knuckle_axis),
+        body(j("J3"), [0.0; 3], X),
+        body(j("J2"), [0.0, 0.0, 0.045], X),
+        body(j("J1"), [0.0, 0.0, 0.025], X),
+    ]);
+    (chain, 0.026)
+}
+
+fn published_thumb() -> (Vec<PublishedBody>, f64) {
+    let h = std::f64::consts::FRAC_1_SQRT_2;
+    (
+        vec![
+            PublishedBody {
+                joint: "THJ5",
+                pos: [0.034, -0.00858, 0.029],
+                quat: [0.92388, 0.0, 0.382683, 0.0],
+                axis: [0.0, 0.0, -1.0],
+            },
+            body("THJ4", [0.0; 3], X),
+            body("THJ3", [0.0, 0.0, 0.038], X),
+            body("THJ2", [0.0; 3], [0.0, -1.0, 0.0]),
+            PublishedBody {
+                joint: "THJ1",
+                pos: [0.0, 0.0, 0.032],
+                quat: [h, 0.0, 0.0, -h],
+                axis: X,
+            },
+        ],
+        0.0275,
+    )
+}
+
+/// palm_from_tip of a published chain at joint values `q` (by joint name), with the tip `length`
+/// along the last body's z.
+fn published_tip(
+    chain: &[PublishedBody],
+    length: f64,
+    q: &std::collections::HashMap<String, f64>,
+) -> nalgebra::Point3<f64> {
+    use nalgebra::{Isometry3, Quaternion, Translation3, Unit, UnitQuaternion};
+    let mut palm_from_body = Isometry3::identity();
+    for b in chain {
+        let [w, x, y, z] = b.quat;
+        let parent_from_body = Isometry3::from_parts(
+            Translation3::from(Vector3::from(b.pos)),
+            UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)),
+        );
+        let joint = UnitQuaternion::from_axis_angle(
+            &Unit::new_normalize(Vector3::from(b.axis)),
+            q[b.joint],
+        );
+        palm_from_body = palm_from_body * parent_from_body * joint;
+    }
+    palm_from_body * nalgebra::Point3::new(0.0, 0.0, length)
+}
+
+/// Our fingertips against the published kinematics over random configurations of every finger,
+/// abduction (J4) and the little finger's J5 included: within 0.1 mm (the two models' numbers differ
+/// by at most 0.02 mm: the thumb base's −0.0086 against −0.00858, the little finger's 0.0658 against
+/// 0.06579). With the ring and little fingers' J4 axes reversed, as the URDF had them, the tips at
+/// J4 = 0.3 rad moved 28 mm the wrong way.
+#[test]
+fn fingertips_follow_the_published_kinematics_including_abduction() {
+    use rand::{Rng, SeedableRng};
+    let m = hand();
+    let palm = m.link_index("palm").unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(39);
+    let fingers: Vec<(&str, (Vec<PublishedBody>, f64))> = ["FF", "MF", "RF", "LF"]
+        .into_iter()
+        .map(|f| (f, published_finger(f)))
+        .chain(std::iter::once(("TH", published_thumb())))
+        .collect();
+    let mut worst = 0.0f64;
+    for (f, (chain, length)) in &fingers {
+        let distal = m.link_index(&format!("{f}_distal")).unwrap();
+        for _ in 0..200 {
+            let mut q = vec![0.0; m.dof_count];
+            let mut named = std::collections::HashMap::new();
+            for b in chain {
+                let j = &m.joints[m.joint_index(b.joint).unwrap()];
+                let v = rng.random_range(j.lower..=j.upper);
+                named.insert(b.joint.to_string(), v);
+                if let Some(d) = j.dof {
+                    q[d] = v;
+                }
+            }
+            // Our distal joints follow J2 (a mimic); the published J1 is set the same.
+            if *f != "TH" {
+                let j2 = m.joints[m.joint_index(&format!("{f}J2")).unwrap()]
+                    .dof
+                    .unwrap();
+                named.insert(format!("{f}J1"), q[j2]);
+            }
+            let poses = m.link_poses(&q);
+            let ours =
+                poses[palm].inverse() * poses[distal] * nalgebra::Point3::new(0.0, 0.0, *length);
+            let theirs = published_tip(chain, *length, &named);
+            let miss = (ours - theirs).norm();
+            worst = worst.max(miss);
+            assert!(
+                miss < 1e-4,
+                "{f}: tip {:.2} mm from the published one at {named:?}",
+                miss * 1e3
+            );
+        }
+    }
+    eprintln!("worst fingertip difference {:.4} mm", worst * 1e3);
 }

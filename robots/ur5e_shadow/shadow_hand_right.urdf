@@ -111,9 +111,11 @@
     <inertial><origin xyz="0 0 0.013"/><mass value="0.012"/><inertia ixx="9.19e-07" iyy="9.19e-07" izz="4.86e-07" ixy="0" ixz="0" iyz="0"/></inertial>
     <collision name="MF_distal"><origin xyz="0 0 0.013"/><geometry><capsule radius="0.009" length="0.026"/></geometry></collision>
   </link>
+  <!-- The ring and little fingers spread the other way: +y, as MuJoCo Menagerie's E3M5 right_hand.xml
+       overrides the knuckle axis for RFJ4 (tests/shadow_hand.rs compares the fingertips). -->
   <joint name="RFJ4" type="revolute">
     <parent link="palm"/><child link="RF_knuckle"/>
-    <origin xyz="-0.011 0 0.095" rpy="0 0 0"/><axis xyz="0 -1 0"/>
+    <origin xyz="-0.011 0 0.095" rpy="0 0 0"/><axis xyz="0 1 0"/>
     <limit lower="-0.349066" upper="0.349066" effort="0.9" velocity="2.0"/>
   </joint>
   <link name="RF_knuckle">
@@ -155,9 +157,11 @@
   <link name="LF_metacarpal">
     <inertial><origin xyz="0 0 0.033"/><mass value="0.03"/><inertia ixx="1.189e-05" iyy="1.189e-05" izz="2e-06" ixy="0" ixz="0" iyz="0"/></inertial>
   </link>
+  <!-- The ring and little fingers spread the other way: +y, as MuJoCo Menagerie's E3M5 right_hand.xml
+       overrides the knuckle axis for LFJ4 (tests/shadow_hand.rs compares the fingertips). -->
   <joint name="LFJ4" type="revolute">
     <parent link="LF_metacarpal"/><child link="LF_knuckle"/>
-    <origin xyz="0 0 0.0658" rpy="0 0 0"/><axis xyz="0 -1 0"/>
+    <origin xyz="0 0 0.0658" rpy="0 0 0"/><axis xyz="0 1 0"/>
     <limit lower="-0.349066" upper="0.349066" effort="0.9" velocity="2.0"/>
   </joint>
   <link name="LF_knuckle">
