@@ -1,8 +1,8 @@
 //! The two physics engines on the same work: one simulated second of the settled hammer scene with the
 //! robot holding its home pose (stepping alone), and the same full grasp episode (settle, observe,
-//! capture, plan, approach, close, lift, hold). MuJoCo joins with `--features mujoco`.
+//! capture, plan, approach, close, lift, hold). MuJoCo runs in the default build (feature `mujoco`).
 //!
-//! Run: `cargo bench --bench physics --features mujoco` (rapier only without the feature).
+//! Run: `cargo bench --bench physics` (rapier only with `--no-default-features`).
 
 use std::path::Path;
 use std::time::Duration;

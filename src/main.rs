@@ -267,7 +267,7 @@ struct RunArgs {
     #[arg(long)]
     captures: bool,
     /// Physics engine instead of the scenario's. `both` runs every episode on rapier, then the same
-    /// grasp plan on MuJoCo, and the report adds an agreement table (MuJoCo needs `--features mujoco`).
+    /// grasp plan on MuJoCo, and the report adds an agreement table (MuJoCo needs the default `mujoco` feature).
     #[arg(long, value_enum)]
     engine: Option<RunEngineArg>,
     /// Rerun recordings: `failed` (default in builds with the `rerun` feature) writes
@@ -369,7 +369,7 @@ impl From<SensorArg> for SensorKind {
 #[derive(Clone, Copy, clap::ValueEnum)]
 enum EngineArg {
     Rapier,
-    /// MuJoCo 3.17 (build with `--features mujoco`).
+    /// MuJoCo 3.17 (the default; absent from a `--no-default-features` build).
     Mujoco,
 }
 

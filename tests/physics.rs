@@ -1,5 +1,5 @@
 //! Each engine as a grasp simulator: things at rest stay at rest, things dropped land where they should.
-//! The same checks and tolerances run on rapier and, with `--features mujoco`, on MuJoCo.
+//! The same checks and tolerances run on rapier and, with the (default) `mujoco` feature, on MuJoCo.
 
 mod common;
 
