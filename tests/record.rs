@@ -6,12 +6,12 @@ mod common;
 
 use common::partgrasp;
 
-/// Two grasp20 episodes: one that slips (frying pan, placement 0) and one that succeeds (the
-/// frying pan's placement 1).
+/// Two grasp20 episodes on its engine (MuJoCo) with the oracle: one that fails (the frying pan at
+/// placement 1, `{part} of a {object}`, pivots in the grip) and one that succeeds (its placement 0).
 #[cfg(feature = "rerun")]
-const FAILS: &str = "frying_pan-handle-franka_panda-part-p0";
+const FAILS: &str = "frying_pan-handle-franka_panda-part_of_object-p1";
 #[cfg(feature = "rerun")]
-const SUCCEEDS: &str = "frying_pan-handle-franka_panda-part-p1";
+const SUCCEEDS: &str = "frying_pan-handle-franka_panda-part_of_object-p0";
 
 #[cfg(not(feature = "rerun"))]
 #[test]
