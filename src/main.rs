@@ -524,26 +524,32 @@ fn object_files(dir: &Path) -> Result<Vec<PathBuf>> {
     Ok(paths)
 }
 
-/// Puts the scenario on the engine(s) the command line asks for; an error names the missing feature.
+/// Puts the scenario on the engine(s) the command line asks for ([`ensure_engines`] then checks them).
 fn apply_engine(scenario: &mut Scenario, engine: RunEngineArg) -> Result<()> {
     let wanted = match engine {
         RunEngineArg::Rapier => vec![EngineKind::Rapier],
         RunEngineArg::Mujoco => vec![EngineKind::Mujoco],
         RunEngineArg::Both => vec![EngineKind::Rapier, EngineKind::Mujoco],
     };
-    if wanted.iter().any(|e| !e.available()) {
-        anyhow::bail!(
-            "--engine {}: {}",
-            clap::ValueEnum::to_possible_value(&engine)
-                .map_or("?".into(), |v| v.get_name().to_string()),
-            EngineKind::MUJOCO_MISSING
-        );
-    }
     match wanted.as_slice() {
         [one] => scenario.set_engine(*one),
         _ => scenario.run_on_both_engines(),
     }
     Ok(())
+}
+
+/// An episode on an engine this build lacks (from the scenario's `engine` or `--engine`) is a run error
+/// before any episode runs, not a fault of each.
+fn ensure_engines(scenario: &Scenario) -> Result<()> {
+    match scenario.specs.iter().find(|s| !s.engine.available()) {
+        Some(spec) => anyhow::bail!(
+            "{}: engine {}: {}",
+            scenario.path.display(),
+            spec.engine.name(),
+            EngineKind::MUJOCO_MISSING
+        ),
+        None => Ok(()),
+    }
 }
 
 /// The command-line options a run was started with (kept in its manifest for resume and replay).
@@ -646,6 +652,7 @@ fn replay(run: &Path, episode: &str, record: bool) -> Result<()> {
     if let Some(engine) = options.engine {
         apply_engine(&mut scenario, engine)?;
     }
+    ensure_engines(&scenario)?;
     let spec = scenario
         .specs
         .iter()
@@ -994,14 +1001,7 @@ fn run(args: RunArgs) -> Result<()> {
     if let Some(filter) = &only {
         scenario.retain_matching(filter);
     }
-    // A scenario on an engine this build lacks is a run error before any episode, not a fault of each.
-    if scenario.specs.iter().any(|s| !s.engine.available()) {
-        anyhow::bail!(
-            "{}: engine = \"mujoco\": {}",
-            scenario.path.display(),
-            EngineKind::MUJOCO_MISSING
-        );
-    }
+    ensure_engines(&scenario)?;
     let dir = match &resume {
         Some(dir) => dir.clone(),
         None => out.unwrap_or_else(|| runs.join(&scenario.name).join(timestamp())),
@@ -1062,7 +1062,12 @@ fn run(args: RunArgs) -> Result<()> {
         bar.inc(1);
     };
     let started = std::time::Instant::now();
-    let before = read_episode_count(&episodes);
+    // A fresh run's episodes.jsonl does not exist yet (an existing one was refused above).
+    let before = if resume.is_some() {
+        read_episode_count(&episodes)
+    } else {
+        0
+    };
     let records = if resume.is_some() {
         scenario.resume(&episodes, on_done)?
     } else {
