@@ -8,10 +8,12 @@ use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use partgrasp::episode::HandGeometry;
-use partgrasp::grasp::{AntipodalGenerator, DexterousGenerator, GraspGenerator, GraspRequest};
-use partgrasp::scenario::Scenario;
-use partgrasp::segment::{OracleSegmenter, PartSegmenter, Prompt};
-use partgrasp::sensor::IdealDepthCamera;
+use partgrasp::run::scenario::Scenario;
+use partgrasp::stage::grasp::{
+    AntipodalGenerator, DexterousGenerator, GraspGenerator, GraspRequest,
+};
+use partgrasp::stage::segment::{OracleSegmenter, PartSegmenter, Prompt};
+use partgrasp::stage::sensor::IdealDepthCamera;
 
 fn scenario() -> Scenario {
     Scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/smoke.toml"))
@@ -32,7 +34,7 @@ fn stage_breakdown(s: &Scenario) {
     let specs: Vec<_> = s.specs.iter().filter(|e| e.placement == 0).collect();
     let mut sim = 0.0;
     for spec in &specs {
-        let r = s.run_one(spec);
+        let r = s.run_one(spec).expect("episode");
         let v = serde_json::to_value(&r).expect("record");
         for (k, f) in fields.iter().enumerate() {
             sums[k] += v[f].as_f64().unwrap_or(0.0);

@@ -8,9 +8,9 @@ use std::path::Path;
 use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use partgrasp::physics::{EngineKind, PhysicsSettings};
-use partgrasp::scenario::Scenario;
-use partgrasp::scene::Scene;
+use partgrasp::model::scene::Scene;
+use partgrasp::run::scenario::Scenario;
+use partgrasp::stage::physics::{EngineKind, PhysicsSettings};
 
 fn engines() -> Vec<EngineKind> {
     [EngineKind::Rapier, EngineKind::Mujoco]
@@ -42,7 +42,7 @@ fn benches(c: &mut Criterion) {
         });
         let mut spec = s.specs[0].clone();
         spec.engine = engine;
-        let r = s.run_one(&spec);
+        let r = s.run_one(&spec).expect("episode");
         println!(
             "\n{}: hammer episode {} ({} s simulated, {:.0} ms wall: execute {:.0} ms, settle+observe {:.0} ms)",
             engine.name(),

@@ -9,9 +9,9 @@ use std::path::Path;
 use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use partgrasp::scenario::Scenario;
-use partgrasp::segment::unipart::{default_model_dir, prepare, NativeSegmenter};
-use partgrasp::sensor::{AnalyticD415, CameraSpec};
+use partgrasp::run::scenario::Scenario;
+use partgrasp::stage::segment::unipart::{default_model_dir, prepare, NativeSegmenter};
+use partgrasp::stage::sensor::{AnalyticD415, CameraSpec};
 
 fn benches(c: &mut Criterion) {
     let s = Scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/smoke.toml"))

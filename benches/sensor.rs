@@ -8,9 +8,9 @@ use std::path::Path;
 use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use partgrasp::scenario::Scenario;
-use partgrasp::scene::Scene;
-use partgrasp::sensor::{
+use partgrasp::model::scene::Scene;
+use partgrasp::run::scenario::Scenario;
+use partgrasp::stage::sensor::{
     ActiveStereoD415, AnalyticD415, CameraSpec, DepthSensor, IdealDepthCamera, RayImage,
     SceneGeometry,
 };

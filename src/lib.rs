@@ -4,24 +4,32 @@
 //!
 //! ```text
 //! Scenario ─► EpisodeSpec ─► Scene ─► physics settles ─► DepthFrame ─► PointCloud ─► PartMask ─► GraspCandidate* ─► execution ─► Outcome
-//!  scenario    episode       scene     physics            sensor         sensor        segment     grasp               episode      score
+//!  run        episode        model    stage::physics     stage::sensor                stage::segment stage::grasp     episode      stage::score
 //! ```
 //!
-//! Ground truth (per-point part ids, the object's pose) travels in [`sensor::GroundTruth`], which only the
-//! oracle segmenter and [`score`] take. Units are SI; transforms are named by frames (`world_from_tcp`).
+//! The modules are layers; each imports only from its own folder or a layer below it, and the stages
+//! never import each other (`tests/layers.rs` enforces both; `docs/ARCHITECTURE.md` draws the map):
+//!
+//! | layer | holds |
+//! |---|---|
+//! | [`base`] | math, the error type, file helpers; imports nothing of ours |
+//! | [`model`] | robots, scenes and objects, the camera's description, what travels between stages |
+//! | [`stage`] | sensor, segment, grasp, plan, physics, score: one seam each |
+//! | [`episode`] | the stage sequence of one episode, its record and trace |
+//! | [`output`] | reports, comparisons, Rerun recordings |
+//! | [`run`] | scenarios, the runner, the run directory and its manifest |
+//! | [`tools`] | validation benches, the native segmenter's training, the segmenter server |
+//!
+//! Ground truth (per-point part ids, the object's pose) travels in [`model::observation::GroundTruth`],
+//! which only the oracle segmenter and [`stage::score`] take. Units are SI; transforms are named by
+//! frames (`world_from_tcp`).
 
+pub mod base;
 pub mod episode;
-pub mod error;
-pub mod grasp;
-pub mod math;
-pub mod physics;
-pub mod record;
-pub mod report;
-pub mod robot;
-pub mod scenario;
-pub mod scene;
-pub mod score;
-pub mod segment;
-pub mod sensor;
+pub mod model;
+pub mod output;
+pub mod run;
+pub mod stage;
+pub mod tools;
 
-pub use error::{Error, Result};
+pub use base::error::{Error, Result};

@@ -421,3 +421,41 @@ fn segmenter_flag_runs_the_native_model_and_the_manifest_pins_its_files() {
         String::from_utf8_lossy(&replay.stderr)
     );
 }
+
+/// Regression: every error inside an episode was scored `sim_fault`, so a capture directory that could
+/// not be written gave "5/5 sim_fault, grasp success 0.0 %" and exit 0. An I/O error is a fault of the
+/// run: the run stops with an error naming the path, and no episode is scored for it.
+#[test]
+fn an_unwritable_capture_directory_stops_the_run_and_is_never_scored_sim_fault() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    std::fs::create_dir_all(&out).unwrap();
+    // A file where the capture folder must go: creating <run>/captures/<episode id>/ fails.
+    std::fs::write(out.join("captures"), "not a folder").unwrap();
+    let output = partgrasp()
+        .args([
+            "run",
+            "scenarios/smoke.toml",
+            "--quiet",
+            "--captures",
+            "--only",
+            "hammer-handle-franka_panda-part_of_object-p",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success(), "the run must fail: {stderr}");
+    assert!(
+        stderr.contains("cannot write") && stderr.contains("captures"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    let lines = std::fs::read_to_string(out.join("episodes.jsonl")).unwrap_or_default();
+    assert!(
+        lines.is_empty(),
+        "no episode is scored for a run error: {lines}"
+    );
+    assert!(!out.join("report.json").exists());
+}

@@ -3,8 +3,8 @@
 
 mod common;
 
-use partgrasp::physics::EngineKind;
-use partgrasp::scenario::Scenario;
+use partgrasp::run::scenario::Scenario;
+use partgrasp::stage::physics::EngineKind;
 use serde_json::Value;
 
 /// A record without its wall-clock fields (those ending in `_ms`).

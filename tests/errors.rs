@@ -4,10 +4,10 @@ mod common;
 
 use std::path::Path;
 
-use partgrasp::robot::Robot;
-use partgrasp::scenario::Scenario;
-use partgrasp::scene::ObjectSpec;
-use partgrasp::segment::Prompt;
+use partgrasp::model::robot::Robot;
+use partgrasp::model::scene::ObjectSpec;
+use partgrasp::run::scenario::Scenario;
+use partgrasp::stage::segment::Prompt;
 use partgrasp::Error;
 
 /// Lays out a copy of the assets a scenario needs, under `dir`.
@@ -264,8 +264,8 @@ fn malformed_prompts_are_errors_not_empty_masks() {
 
 #[test]
 fn oracle_rejects_unknown_parts_and_other_objects() {
-    use partgrasp::segment::{OracleSegmenter, PartSegmenter};
-    use partgrasp::sensor::{GroundTruth, PointCloud};
+    use partgrasp::stage::segment::{OracleSegmenter, PartSegmenter};
+    use partgrasp::stage::sensor::{GroundTruth, PointCloud};
     let mug = common::object("mug");
     let truth = GroundTruth {
         part_of_point: vec![Some(0), Some(1)],
@@ -379,7 +379,7 @@ fn a_still_observation_of_an_unknown_object_names_the_known_ones() {
             "franka_panda",
             "teacup",
             1,
-            &partgrasp::sensor::IdealDepthCamera::d415(848, 480),
+            &partgrasp::stage::sensor::IdealDepthCamera::d415(848, 480),
         )
         .unwrap_err()
         .to_string();

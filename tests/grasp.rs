@@ -4,11 +4,11 @@
 mod common;
 
 use nalgebra::{Point3, Vector3};
-use partgrasp::grasp::{
+use partgrasp::stage::grasp::{
     AntipodalGenerator, AntipodalSettings, GraspGenerator, GraspRequest, GripperModel,
 };
-use partgrasp::segment::PartMask;
-use partgrasp::sensor::PointCloud;
+use partgrasp::stage::segment::PartMask;
+use partgrasp::stage::sensor::PointCloud;
 
 const TABLE: f64 = 0.75;
 
@@ -39,7 +39,10 @@ fn generator() -> AntipodalGenerator {
     )
 }
 
-fn generate(points: Vec<Point3<f64>>, mask: Vec<bool>) -> Vec<partgrasp::grasp::GraspCandidate> {
+fn generate(
+    points: Vec<Point3<f64>>,
+    mask: Vec<bool>,
+) -> Vec<partgrasp::stage::grasp::GraspCandidate> {
     let cloud = PointCloud { points };
     let mask = PartMask { mask };
     generator().generate(&GraspRequest {

@@ -3,8 +3,8 @@
 use std::path::Path;
 
 use nalgebra::Vector3;
-use partgrasp::math::pose_error;
-use partgrasp::robot::{DlsIk, InverseKinematics, Robot};
+use partgrasp::base::math::pose_error;
+use partgrasp::model::robot::{DlsIk, InverseKinematics, Robot};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 

@@ -6,13 +6,13 @@ mod common;
 
 use std::path::Path;
 
-use partgrasp::physics::{EngineKind, PhysicsSettings};
-use partgrasp::scenario::Scenario;
-use partgrasp::scene::library::{self, Variant};
-use partgrasp::scene::{ObjectSpec, Scene};
-use partgrasp::segment::resolve_part;
-use partgrasp::sensor::raycast::{RayImage, SceneGeometry};
-use partgrasp::sensor::HitLabel;
+use partgrasp::model::scene::library::{self, Variant};
+use partgrasp::model::scene::{ObjectSpec, Scene};
+use partgrasp::run::scenario::Scenario;
+use partgrasp::stage::physics::{EngineKind, PhysicsSettings};
+use partgrasp::stage::segment::resolve_part;
+use partgrasp::stage::sensor::raycast::{RayImage, SceneGeometry};
+use partgrasp::stage::sensor::HitLabel;
 
 fn reference_objects() -> Vec<(ObjectSpec, &'static str)> {
     library::catalog()
@@ -407,7 +407,7 @@ part = "handle"
         ),
     );
     let s = Scenario::load(&scenario).unwrap();
-    let records: Vec<_> = s.specs.iter().map(|e| s.run_one(e)).collect();
+    let records: Vec<_> = s.specs.iter().map(|e| s.run_one(e).unwrap()).collect();
     for stem in ["mallet_obj", "mallet_glb"] {
         let ok = records
             .iter()
@@ -459,14 +459,14 @@ fn corrupt_mesh_is_an_error_naming_the_mesh() {
 }
 
 /// grasp20's 200 episodes of `robot` with the oracle segmenter, reported (the table printed).
-fn grasp20_with_the_oracle_on(robot: &str) -> partgrasp::report::Report {
+fn grasp20_with_the_oracle_on(robot: &str) -> partgrasp::output::report::Report {
     let dir = tempfile::tempdir().unwrap();
     let mut s = Scenario::load(&common::root().join("scenarios/grasp20.toml")).unwrap();
     s.specs.retain(|e| e.robot == robot);
-    s.set_segmenter(partgrasp::segment::SegmenterKind::Oracle)
+    s.set_segmenter(partgrasp::stage::segment::SegmenterKind::Oracle)
         .unwrap();
     let records = s.run(&dir.path().join("episodes.jsonl"), |_| {}).unwrap();
-    let report = partgrasp::report::Report::new(&records);
+    let report = partgrasp::output::report::Report::new(&records);
     eprintln!("{}", report.table());
     assert_eq!(records.len(), 200);
     report
@@ -495,7 +495,10 @@ fn grasp20_shadow_hand_with_the_oracle_holds_its_mujoco_level() {
 fn assert_mujoco_level(robot: &str, min_success: f64) {
     let report = grasp20_with_the_oracle_on(robot);
     assert!(
-        report.objects.iter().all(|o| o.engine == "mujoco"),
+        report
+            .objects
+            .iter()
+            .all(|o| o.engine == EngineKind::Mujoco),
         "{}",
         report.table()
     );
@@ -525,17 +528,19 @@ fn grasp20_quick_grasps_most_objects() {
 fn grasp20_quick_with_the_native_segmenter_runs_end_to_end() {
     let dir = tempfile::tempdir().unwrap();
     let mut s = Scenario::load(&common::root().join("scenarios/grasp20-quick.toml")).unwrap();
-    s.set_segmenter(partgrasp::segment::SegmenterKind::Native)
+    s.set_segmenter(partgrasp::stage::segment::SegmenterKind::Native)
         .unwrap();
     let records = s.run(&dir.path().join("episodes.jsonl"), |_| {}).unwrap();
     assert_eq!(records.len(), 20);
-    let report = partgrasp::report::Report::new(&records);
+    let report = partgrasp::output::report::Report::new(&records);
     eprintln!("{}", report.table());
-    assert!(records.iter().all(|r| r.segmenter == "native"));
+    assert!(records
+        .iter()
+        .all(|r| r.segmenter == partgrasp::stage::segment::SegmenterKind::Native));
     assert!(
         records
             .iter()
-            .all(|r| r.failure != Some(partgrasp::score::FailureReason::SegmenterFault)),
+            .all(|r| r.failure != Some(partgrasp::stage::score::FailureReason::SegmenterFault)),
         "a segmenter fault"
     );
     let iou = report.mean_seg_iou.unwrap_or(0.0);

@@ -3,10 +3,10 @@
 
 mod common;
 
-use partgrasp::physics::mjcf;
-use partgrasp::physics::{EngineKind, PhysicsSettings};
-use partgrasp::robot::JointKind;
-use partgrasp::scene::Scene;
+use partgrasp::model::robot::JointKind;
+use partgrasp::model::scene::Scene;
+use partgrasp::stage::physics::mjcf;
+use partgrasp::stage::physics::{EngineKind, PhysicsSettings};
 
 #[test]
 fn every_library_object_compiles_to_one_geom_per_shape_with_its_own_table_pair() {
@@ -185,7 +185,8 @@ fn the_mjcf_command_writes_an_episodes_scene() {
 #[test]
 fn only_keeps_the_leader_of_a_kept_follower() {
     let mut scenario =
-        partgrasp::scenario::Scenario::load(&common::root().join("scenarios/smoke.toml")).unwrap();
+        partgrasp::run::scenario::Scenario::load(&common::root().join("scenarios/smoke.toml"))
+            .unwrap();
     scenario.run_on_both_engines();
     scenario.retain_matching("mug-handle-franka_panda-part_of_object-p0-mujoco");
     let ids: Vec<&str> = scenario

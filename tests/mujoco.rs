@@ -4,15 +4,15 @@
 
 mod common;
 
-use partgrasp::physics::validate::{self, Bench};
-use partgrasp::physics::{EngineKind, PhysicsSettings};
-use partgrasp::scenario::Scenario;
+use partgrasp::run::scenario::Scenario;
+use partgrasp::stage::physics::{EngineKind, PhysicsSettings};
+use partgrasp::tools::validate_physics::{self as validate, Bench};
 use serde_json::Value;
 
 fn bench<'a>(
     settings: PhysicsSettings,
-    robot: &'a partgrasp::robot::Robot,
-    layout: &'a partgrasp::scene::Layout,
+    robot: &'a partgrasp::model::robot::Robot,
+    layout: &'a partgrasp::model::scene::Layout,
 ) -> Bench<'a> {
     Bench {
         engine: EngineKind::Mujoco,
@@ -104,7 +104,13 @@ fn both_engines_execute_the_same_grasp_plan_and_report_agreement() {
     assert_eq!(records.len(), 6);
     for pair in records.chunks(2) {
         let (r, m) = (&pair[0], &pair[1]);
-        assert_eq!((r.engine.as_str(), m.engine.as_str()), ("rapier", "mujoco"));
+        assert_eq!(
+            (r.engine, m.engine),
+            (EngineKind::Rapier, EngineKind::Mujoco)
+        );
+        // The pair is linked by a field, not only by the ids' suffixes.
+        assert_eq!(m.plan_from.as_deref(), Some(r.episode_id.as_str()));
+        assert_eq!(r.plan_from, None);
         assert_eq!(
             r.episode_id.strip_suffix("-rapier"),
             m.episode_id.strip_suffix("-mujoco")
@@ -116,7 +122,7 @@ fn both_engines_execute_the_same_grasp_plan_and_report_agreement() {
         // ... but ran its own physics.
         assert_ne!(r.object_rise_m, m.object_rise_m);
     }
-    let report = partgrasp::report::Report::new(&records);
+    let report = partgrasp::output::report::Report::new(&records);
     let agreement = report
         .agreement
         .clone()
@@ -155,7 +161,7 @@ fn the_written_mjcf_loads_in_mujoco() {
 fn a_non_finite_joint_target_is_an_error_not_a_silent_reset() {
     let layout = common::layout();
     let rig = common::panda_rig(&layout);
-    let scene = partgrasp::scene::Scene::place(&layout, &common::object("mug"), 1);
+    let scene = partgrasp::model::scene::Scene::place(&layout, &common::object("mug"), 1);
     let mut engine = EngineKind::Mujoco
         .build(
             &scene,

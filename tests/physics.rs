@@ -4,8 +4,8 @@
 mod common;
 
 use nalgebra::{Translation3, UnitQuaternion};
-use partgrasp::physics::{EngineKind, PhysicsSettings};
-use partgrasp::scene::{ObjectSpec, Scene};
+use partgrasp::model::scene::{ObjectSpec, Scene};
+use partgrasp::stage::physics::{EngineKind, PhysicsSettings};
 
 /// Object pose after `settle` seconds and after `settle + seconds`, with the robot holding its home pose.
 fn simulate(

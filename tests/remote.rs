@@ -8,12 +8,12 @@ use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Stdio};
 
 use nalgebra::Point3;
-use partgrasp::error::Error;
-use partgrasp::scenario::Scenario;
-use partgrasp::score::FailureReason;
-use partgrasp::segment::remote::{RemoteFault, RemoteSegmenter, RemoteSettings};
-use partgrasp::segment::{PartSegmenter, Prompt};
-use partgrasp::sensor::PointCloud;
+use partgrasp::base::error::Error;
+use partgrasp::run::scenario::Scenario;
+use partgrasp::stage::score::FailureReason;
+use partgrasp::stage::segment::remote::{RemoteFault, RemoteSegmenter, RemoteSettings};
+use partgrasp::stage::segment::{PartSegmenter, Prompt};
+use partgrasp::stage::sensor::PointCloud;
 
 /// The reference server with its example `predict`, on a free port; killed on drop.
 struct Server {

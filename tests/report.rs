@@ -1,8 +1,8 @@
 //! Reports and regression comparisons: the statistics against textbook values, and `compare` on real
 //! runs (identical runs → no change, exit 0; a weakened sensor → the affected object flagged, exit 1).
 
-use partgrasp::report::compare::{compare, fisher_exact, holm, Thresholds};
-use partgrasp::report::{read_episodes, wilson_interval, Report};
+use partgrasp::output::report::compare::{compare, fisher_exact, holm, Thresholds};
+use partgrasp::output::report::{read_episodes, wilson_interval, Report};
 mod common;
 
 use common::partgrasp;
@@ -189,7 +189,7 @@ fn compare_passes_identical_runs_and_flags_a_weakened_setting() {
 
 #[test]
 fn scenario_thresholds_apply_unless_the_command_line_overrides_them() {
-    let scenario = partgrasp::scenario::ScenarioThresholds {
+    let scenario = partgrasp::run::scenario::ScenarioThresholds {
         min_success: Some(0.9),
         max_drop: Some(0.1),
     };
@@ -363,7 +363,8 @@ fn junit_xml_validates_against_the_jenkins_schema() {
 fn a_run_of_two_robots_reports_each_robot_on_its_own_line() {
     let dir = tempfile::tempdir().unwrap();
     let out = smoke_run(dir.path());
-    let mut records = partgrasp::report::read_episodes(&out.join("episodes.jsonl")).unwrap();
+    let mut records =
+        partgrasp::output::report::read_episodes(&out.join("episodes.jsonl")).unwrap();
     let n = records.len();
     assert!(n >= 3, "{n} episodes");
     // The same episodes again as a second robot's, all failed.
@@ -371,7 +372,7 @@ fn a_run_of_two_robots_reports_each_robot_on_its_own_line() {
     for r in &mut second {
         r.robot = "ur5e_shadow".to_string();
         r.success = false;
-        r.failure = Some(partgrasp::score::FailureReason::SimFault);
+        r.failure = Some(partgrasp::stage::score::FailureReason::SimFault);
     }
     records.extend(second);
     let report = Report::new(&records);
@@ -400,7 +401,7 @@ fn a_run_of_two_robots_reports_each_robot_on_its_own_line() {
         md.contains(&format!("| ur5e_shadow | {n} | 0/{n} (0.0 %)")),
         "{md}"
     );
-    let html = partgrasp::report::html::page(&report, &records);
+    let html = partgrasp::output::report::html::page(&report, &records);
     assert!(html.contains(&format!(
         "<td>ur5e_shadow</td><td>{n}</td><td>0/{n} (0.0 %)</td>"
     )));
@@ -414,7 +415,7 @@ fn a_run_of_two_robots_reports_each_robot_on_its_own_line() {
 /// clock (wall time, threads, episodes per second); `report` rebuilds keep that clock.
 #[test]
 fn a_runs_report_holds_its_stage_timings_and_wall_clock() {
-    use partgrasp::report::timings::Stage;
+    use partgrasp::output::report::timings::Stage;
     let dir = tempfile::tempdir().unwrap();
     let scenario = mug_scenario(dir.path(), "mug.toml", "");
     let run = run_scenario(dir.path(), "run", &scenario);

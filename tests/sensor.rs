@@ -3,12 +3,14 @@
 
 use nalgebra::{Point3, Translation3, UnitQuaternion, Vector3};
 use parry3d::shape::SharedShape;
-use partgrasp::math::Iso;
-use partgrasp::sensor::export::{read_depth_png, write_depth_png, write_ply};
-use partgrasp::sensor::validate::{self, bar_scene, measure_band, plane_scene, reference_camera};
-use partgrasp::sensor::{
+use partgrasp::base::math::Iso;
+use partgrasp::stage::sensor::export::{read_depth_png, write_depth_png, write_ply};
+use partgrasp::stage::sensor::{
     ActiveStereoD415, AnalyticD415, AnalyticSettings, DepthSensor, HitLabel, SceneGeometry,
     SensorKind, Surface,
+};
+use partgrasp::tools::validate_sensor::{
+    self as validate, bar_scene, measure_band, plane_scene, reference_camera,
 };
 use rand::{Rng, SeedableRng};
 
@@ -63,7 +65,7 @@ fn frame_bits(
 /// Same seed → bit-identical depth, whatever the thread count; another seed → another image.
 #[test]
 fn same_seed_gives_bit_identical_depth_on_any_thread_count() {
-    let rig = partgrasp::sensor::CameraSpec::d415("", 640, 360).rig();
+    let rig = partgrasp::stage::sensor::CameraSpec::d415("", 640, 360).rig();
     let scene = bar_scene(0.5, 0.8, 0.04);
     let camera = Iso::identity();
     let models: Vec<Box<dyn DepthSensor>> = vec![
@@ -135,7 +137,7 @@ fn closed_form_ray_casts_match_point_containment() {
                     rng.random_range(-3.0..3.0),
                 ),
             );
-            let ppose = partgrasp::math::to_pose(&pose);
+            let ppose = partgrasp::base::math::to_pose(&pose);
             let scene = SceneGeometry::from_shapes(vec![(
                 pose,
                 shape.clone(),
@@ -148,7 +150,7 @@ fn closed_form_ray_casts_match_point_containment() {
                     rng.random_range(-0.08..0.08),
                     0.5,
                 );
-                let dir = partgrasp::math::to_gvec(&target);
+                let dir = partgrasp::base::math::to_gvec(&target);
                 let origin = parry3d::math::Vector::ZERO;
                 let truth = entry_by_containment(&shape, &ppose, origin, dir);
                 let mine = scene.cast_with_normal(origin, dir, 10.0);
@@ -235,11 +237,11 @@ fn episodes_default_to_the_analytic_d415() {
 /// between foreground and background where fattening puts none.
 #[test]
 fn eight_paths_and_flying_pixels_behave() {
-    let rig = partgrasp::sensor::CameraSpec::d415("", 640, 360).rig();
+    let rig = partgrasp::stage::sensor::CameraSpec::d415("", 640, 360).rig();
     let camera = Iso::identity();
     let eight = ActiveStereoD415::new(
         rig,
-        partgrasp::sensor::StereoSettings {
+        partgrasp::stage::sensor::StereoSettings {
             paths: 8,
             ..Default::default()
         },
@@ -265,6 +267,6 @@ fn eight_paths_and_flying_pixels_behave() {
             .filter(|z| **z > 0.55 && **z < 0.85)
             .count()
     };
-    assert_eq!(between(partgrasp::sensor::EdgeMode::Fatten), 0);
-    assert!(between(partgrasp::sensor::EdgeMode::Flying) > 100);
+    assert_eq!(between(partgrasp::stage::sensor::EdgeMode::Fatten), 0);
+    assert!(between(partgrasp::stage::sensor::EdgeMode::Flying) > 100);
 }

@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use nalgebra::Vector3;
-use partgrasp::robot::{JointKind, RobotModel};
+use partgrasp::model::robot::{JointKind, RobotModel};
 
 fn hand() -> RobotModel {
     RobotModel::from_urdf(
@@ -106,7 +106,7 @@ fn fingertips_sit_where_the_published_lengths_put_them_and_flex_toward_the_palm(
 /// joint vector a prefix of the combined one, the palm where the adapter and the forearm put it.
 #[test]
 fn the_hand_mounts_on_the_ur5e_flange_as_one_tree() {
-    use partgrasp::math::Iso;
+    use partgrasp::base::math::Iso;
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let mut rig = RobotModel::from_urdf(&root.join("robots/ur5e_shadow/ur5e.urdf")).unwrap();
     let hand = hand();
@@ -134,8 +134,8 @@ fn the_hand_mounts_on_the_ur5e_flange_as_one_tree() {
     let expected = poses[flange] * adapter * Iso::translation(0.0, -0.010, 0.247);
     assert!((palm.translation.vector - expected.translation.vector).norm() < 1e-9);
     // The arm's closed-form IK still sees a UR arm on the combined model.
-    let chain = partgrasp::robot::SerialChain::new(&rig, flange, Iso::identity());
-    assert!(partgrasp::robot::UrAnalyticIk::new(&rig, &chain).is_ok());
+    let chain = partgrasp::model::robot::SerialChain::new(&rig, flange, Iso::identity());
+    assert!(partgrasp::model::robot::UrAnalyticIk::new(&rig, &chain).is_ok());
     // Mounting the same hand twice is an error naming the clash.
     let err = rig
         .attach(&hand, flange, "adapter2", adapter)
@@ -144,9 +144,11 @@ fn the_hand_mounts_on_the_ur5e_flange_as_one_tree() {
     assert!(err.contains("forearm"), "{err}");
 }
 
-fn ur5e_shadow() -> partgrasp::robot::Robot {
-    partgrasp::robot::Robot::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/ur5e_shadow"))
-        .expect("ur5e_shadow loads")
+fn ur5e_shadow() -> partgrasp::model::robot::Robot {
+    partgrasp::model::robot::Robot::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/ur5e_shadow"),
+    )
+    .expect("ur5e_shadow loads")
 }
 
 /// The assembled robot: arm, hand and camera in one tree, the hand's fingers and pre-shapes resolved,
@@ -187,7 +189,7 @@ fn the_ur5e_shadow_robot_assembles_arm_hand_and_camera() {
 /// origin within the 65° × 40° field of view.
 #[test]
 fn the_wrist_camera_does_not_see_the_hand() {
-    let layout = partgrasp::scene::Layout::load(
+    let layout = partgrasp::model::scene::Layout::load(
         &Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/tabletop.toml"),
     )
     .unwrap();
@@ -211,13 +213,14 @@ fn the_wrist_camera_does_not_see_the_hand() {
 /// In physics (rapier), J1 follows J2 and the joint limits hold when the servos push past them.
 #[test]
 fn hand_coupling_and_limits_hold_in_physics() {
-    use partgrasp::physics::{EngineKind, PhysicsSettings};
+    use partgrasp::stage::physics::{EngineKind, PhysicsSettings};
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let layout = partgrasp::scene::Layout::load(&root.join("scenes/tabletop.toml")).unwrap();
+    let layout = partgrasp::model::scene::Layout::load(&root.join("scenes/tabletop.toml")).unwrap();
     let rig = partgrasp::episode::RobotRig::new(ur5e_shadow(), &layout).unwrap();
     let robot = &rig.robot;
-    let object = partgrasp::scene::ObjectSpec::load(&root.join("scenes/objects/mug.toml")).unwrap();
-    let scene = partgrasp::scene::Scene::place(&layout, &object, 1);
+    let object =
+        partgrasp::model::scene::ObjectSpec::load(&root.join("scenes/objects/mug.toml")).unwrap();
+    let scene = partgrasp::model::scene::Scene::place(&layout, &object, 1);
     let mut engine = EngineKind::Rapier
         .build(&scene, robot, &rig.observe_q, &PhysicsSettings::default())
         .unwrap();
@@ -268,7 +271,7 @@ fn load_error_with(from: &str, to: &str) -> String {
     let bad = text.replacen(from, to, 1);
     assert_ne!(bad, text, "robot.toml has no {from:?}");
     std::fs::write(dir.path().join("robot.toml"), bad).unwrap();
-    partgrasp::robot::Robot::load(dir.path())
+    partgrasp::model::robot::Robot::load(dir.path())
         .unwrap_err()
         .to_string()
 }
@@ -309,7 +312,7 @@ fn a_squeeze_fraction_outside_0_to_1_is_an_error_naming_it() {
 /// reported as not run unless the scenario opts in (checked on a copy of this robot's folder).
 #[test]
 fn grasp20_runs_both_robots_and_an_experimental_one_only_where_a_scenario_opts_in() {
-    use partgrasp::scenario::Scenario;
+    use partgrasp::run::scenario::Scenario;
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let grasp20 = Scenario::load(&root.join("scenarios/grasp20.toml")).unwrap();
     assert!(grasp20.unavailable_robots.is_empty());
@@ -361,7 +364,7 @@ fn grasp20_runs_both_robots_and_an_experimental_one_only_where_a_scenario_opts_i
     assert_eq!(skipped.unavailable_robots[0].reason, "below its target");
     assert!(!scenario(true).specs.is_empty());
     // The parallel-jaw model is the Franka's alone.
-    assert!(partgrasp::grasp::GripperModel::from_robot(&ur5e_shadow()).is_none());
+    assert!(partgrasp::stage::grasp::GripperModel::from_robot(&ur5e_shadow()).is_none());
 }
 
 /// Regression: the pinch and tripod thumbs closed across the palm and landed on top of a handle
@@ -372,7 +375,7 @@ fn grasp20_runs_both_robots_and_an_experimental_one_only_where_a_scenario_opts_i
 #[test]
 fn the_pinch_and_tripod_thumb_is_a_post_the_fingers_press_the_part_against() {
     let robot = ur5e_shadow();
-    let model = partgrasp::grasp::HandModel::from_robot(&robot).unwrap();
+    let model = partgrasp::stage::grasp::HandModel::from_robot(&robot).unwrap();
     let hand = &model.hand;
     let thumb = hand.fingers.iter().position(|f| f.thumb).unwrap();
     let ff = hand.fingers.iter().position(|f| f.name == "ff").unwrap();
@@ -421,7 +424,7 @@ fn the_pinch_and_tripod_thumb_is_a_post_the_fingers_press_the_part_against() {
 #[test]
 fn the_thumb_post_ends_near_its_pad_and_faces_the_fingers() {
     let robot = ur5e_shadow();
-    let model = partgrasp::grasp::HandModel::from_robot(&robot).unwrap();
+    let model = partgrasp::stage::grasp::HandModel::from_robot(&robot).unwrap();
     let hand = &model.hand;
     let thumb = hand.fingers.iter().position(|f| f.thumb).unwrap();
     for name in ["pinch", "tripod"] {
@@ -436,7 +439,7 @@ fn the_thumb_post_ends_near_its_pad_and_faces_the_fingers() {
             .map(|s| {
                 let aabb = s
                     .shape
-                    .compute_aabb(&partgrasp::math::to_pose(&s.tcp_from_shape));
+                    .compute_aabb(&partgrasp::base::math::to_pose(&s.tcp_from_shape));
                 // The farthest corner of the bounds along the approach: per axis, the bound the
                 // approach points towards.
                 (0..3)
@@ -463,11 +466,11 @@ fn the_thumb_post_ends_near_its_pad_and_faces_the_fingers() {
 /// shadow-quick's scenario, a still observation of one of its objects by the UR5e's camera, the
 /// oracle's mask of a part and the hand model.
 struct PartSeen {
-    scenario: partgrasp::scenario::Scenario,
-    cloud: partgrasp::sensor::PointCloud,
-    mask: partgrasp::segment::PartMask,
-    camera: partgrasp::math::Iso,
-    hand: partgrasp::grasp::HandModel,
+    scenario: partgrasp::run::scenario::Scenario,
+    cloud: partgrasp::stage::sensor::PointCloud,
+    mask: partgrasp::stage::segment::PartMask,
+    camera: partgrasp::base::math::Iso,
+    hand: partgrasp::stage::grasp::HandModel,
 }
 
 impl PartSeen {
@@ -478,10 +481,10 @@ impl PartSeen {
 
     fn new(object: &str, part: &str, placement: u64) -> Self {
         use partgrasp::episode::HandGeometry;
-        use partgrasp::segment::{OracleSegmenter, PartSegmenter, Prompt};
-        use partgrasp::sensor::IdealDepthCamera;
+        use partgrasp::stage::segment::{OracleSegmenter, PartSegmenter, Prompt};
+        use partgrasp::stage::sensor::IdealDepthCamera;
 
-        let scenario = partgrasp::scenario::Scenario::load(
+        let scenario = partgrasp::run::scenario::Scenario::load(
             &Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/shadow-quick.toml"),
         )
         .unwrap();
@@ -520,8 +523,8 @@ impl PartSeen {
     }
 
     /// The generator's request for this view (seed 3).
-    fn request(&self) -> partgrasp::grasp::GraspRequest<'_> {
-        partgrasp::grasp::GraspRequest::seen_from(
+    fn request(&self) -> partgrasp::stage::grasp::GraspRequest<'_> {
+        partgrasp::stage::grasp::GraspRequest::seen_from(
             &self.cloud,
             &self.mask,
             &self.camera,
@@ -534,9 +537,9 @@ impl PartSeen {
     /// changed by `edit`.
     fn generate_with(
         &self,
-        edit: impl FnOnce(&mut partgrasp::grasp::DexterousSettings),
-    ) -> Vec<partgrasp::grasp::GraspCandidate> {
-        use partgrasp::grasp::{DexterousGenerator, GraspGenerator};
+        edit: impl FnOnce(&mut partgrasp::stage::grasp::DexterousSettings),
+    ) -> Vec<partgrasp::stage::grasp::GraspCandidate> {
+        use partgrasp::stage::grasp::{DexterousGenerator, GraspGenerator};
         let mut settings = self.scenario.settings.dexterous.clone();
         edit(&mut settings);
         DexterousGenerator::new(self.hand.clone(), settings).generate(&self.request())
@@ -591,7 +594,7 @@ fn knob_axis(seen: &PartSeen) -> Vector3<f64> {
 /// as the pre-shape lists it.
 fn candidate_pads(
     seen: &PartSeen,
-    candidate: &partgrasp::grasp::GraspCandidate,
+    candidate: &partgrasp::stage::grasp::GraspCandidate,
 ) -> Vec<nalgebra::Point3<f64>> {
     let hand_grasp = candidate.hand.as_ref().expect("a dexterous candidate");
     let preshape = seen
@@ -612,7 +615,10 @@ fn candidate_pads(
 /// How far a tripod's three pads are from pushing a round knob evenly from all sides: the length of
 /// the mean of the horizontal unit vectors from each pad towards the knob's axis (0: balanced, 1: all
 /// from one side).
-fn knob_push_imbalance(seen: &PartSeen, candidate: &partgrasp::grasp::GraspCandidate) -> f64 {
+fn knob_push_imbalance(
+    seen: &PartSeen,
+    candidate: &partgrasp::stage::grasp::GraspCandidate,
+) -> f64 {
     let axis = knob_axis(seen);
     let pads = candidate_pads(seen, candidate);
     let push: Vector3<f64> = pads
@@ -624,7 +630,7 @@ fn knob_push_imbalance(seen: &PartSeen, candidate: &partgrasp::grasp::GraspCandi
 
 /// Horizontal distance (m) from a knob's axis to the line along which `candidate` closes: from the
 /// thumb's pad through the middle of the other pads.
-fn grip_line_miss(seen: &PartSeen, candidate: &partgrasp::grasp::GraspCandidate) -> f64 {
+fn grip_line_miss(seen: &PartSeen, candidate: &partgrasp::stage::grasp::GraspCandidate) -> f64 {
     let flat = |v: Vector3<f64>| Vector3::new(v.x, v.y, 0.0);
     let axis = flat(knob_axis(seen));
     let pads = candidate_pads(seen, candidate);
@@ -683,9 +689,9 @@ fn a_tripod_on_a_round_knob_pushes_it_from_opposite_sides() {
 /// pregrasp when it would not clear it.
 #[test]
 fn the_swing_to_the_pregrasp_goes_over_the_table() {
-    use partgrasp::score::FailureReason;
+    use partgrasp::stage::score::FailureReason;
     let (s, spec) = grasp20_episode("teapot", 4);
-    let record = s.run_one(&spec);
+    let record = s.run_one(&spec).unwrap();
     let tracking = record.invariants.max_tracking_error_rad;
     assert!(
         tracking < 0.05 && record.failure != Some(FailureReason::SimFault),
@@ -696,7 +702,7 @@ fn the_swing_to_the_pregrasp_goes_over_the_table() {
 
 /// The nearest observed point off the part to the palm or a finger of `candidate`'s hand in its
 /// grasp configuration (m; negative inside a shape).
-fn nearest_off_part(seen: &PartSeen, candidate: &partgrasp::grasp::GraspCandidate) -> f64 {
+fn nearest_off_part(seen: &PartSeen, candidate: &partgrasp::stage::grasp::GraspCandidate) -> f64 {
     let hand_grasp = candidate.hand.as_ref().expect("a dexterous candidate");
     let hand = &seen.hand.hand;
     let mut nearest = f64::INFINITY;
@@ -704,7 +710,8 @@ fn nearest_off_part(seen: &PartSeen, candidate: &partgrasp::grasp::GraspCandidat
         if shape.link != hand.palm_link && hand.finger_of_link(shape.link).is_none() {
             continue;
         }
-        let pose = partgrasp::math::to_pose(&(candidate.world_from_tcp * shape.tcp_from_shape));
+        let pose =
+            partgrasp::base::math::to_pose(&(candidate.world_from_tcp * shape.tcp_from_shape));
         for p in seen.off_part_points() {
             let point = parry3d::math::Vector::new(p.x as f32, p.y as f32, p.z as f32);
             let proj = shape.shape.project_point(&pose, point, false);
@@ -810,10 +817,10 @@ fn a_loop_handle_is_held_beyond_the_body() {
 fn shadow_quick_episode(
     object: &str,
 ) -> (
-    partgrasp::scenario::Scenario,
+    partgrasp::run::scenario::Scenario,
     partgrasp::episode::EpisodeSpec,
 ) {
-    let s = partgrasp::scenario::Scenario::load(
+    let s = partgrasp::run::scenario::Scenario::load(
         &Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/shadow-quick.toml"),
     )
     .unwrap();
@@ -828,7 +835,7 @@ fn shadow_quick_episode(
 
 /// The episode executed no grip: every candidate was out of reach or put the arm through the table.
 fn no_grip_planned(record: &partgrasp::episode::EpisodeRecord) -> bool {
-    use partgrasp::score::FailureReason;
+    use partgrasp::stage::score::FailureReason;
     matches!(
         record.failure,
         Some(FailureReason::Collision | FailureReason::Unreachable)
@@ -843,13 +850,13 @@ fn no_grip_planned(record: &partgrasp::episode::EpisodeRecord) -> bool {
 /// and the first-ranked grip is the one executed.
 #[test]
 fn a_far_ik_branch_reaches_the_first_ranked_grip() {
-    use partgrasp::score::FailureReason;
+    use partgrasp::stage::score::FailureReason;
     let (mut s, spec) = shadow_quick_episode("hammer");
     s.settings.motion.max_branch_change = 2.5;
-    let near = s.run_one(&spec);
+    let near = s.run_one(&spec).unwrap();
     assert!(no_grip_planned(&near), "{near:?}");
     s.settings.motion.max_branch_change = 3.5;
-    let far = s.run_one(&spec);
+    let far = s.run_one(&spec).unwrap();
     assert_eq!(far.grasp_rank, Some(0), "{far:?}");
     assert!(
         !matches!(
@@ -864,7 +871,7 @@ fn a_far_ik_branch_reaches_the_first_ranked_grip() {
 /// depend on the fallback's settings. Checked on the bench's observation of the mug's handle.
 #[test]
 fn the_fallback_pass_tries_only_what_the_first_did_not() {
-    use partgrasp::grasp::{DexterousGenerator, GraspGenerator};
+    use partgrasp::stage::grasp::{DexterousGenerator, GraspGenerator};
 
     let seen = PartSeen::mug_handle();
     let (s, hand, request) = (&seen.scenario, &seen.hand, seen.request());
@@ -874,7 +881,7 @@ fn the_fallback_pass_tries_only_what_the_first_did_not() {
         settings.fallback_twists = twists;
         DexterousGenerator::new(hand.clone(), settings)
     };
-    let scores = |c: Vec<partgrasp::grasp::GraspCandidate>| -> Vec<f64> {
+    let scores = |c: Vec<partgrasp::stage::grasp::GraspCandidate>| -> Vec<f64> {
         c.iter().map(|c| c.score).collect()
     };
     let with_fallback = generator(vec![1.0, -1.0, 1.4, -1.4]);
@@ -901,12 +908,12 @@ fn grasp20_episode(
     object: &str,
     placement: usize,
 ) -> (
-    partgrasp::scenario::Scenario,
+    partgrasp::run::scenario::Scenario,
     partgrasp::episode::EpisodeSpec,
 ) {
     let (s, mut spec) = shadow_quick_episode(object);
     spec.placement = placement;
-    (spec.placement_seed, spec.seed) = partgrasp::scenario::episode_seeds(
+    (spec.placement_seed, spec.seed) = partgrasp::run::scenario::episode_seeds(
         s.seed,
         object,
         &spec.robot,
@@ -927,7 +934,7 @@ fn grasp20_episode(
 /// five candidates, all out of reach, and the fallback's rank 7 lifts it.
 #[test]
 fn grips_out_of_reach_fall_back_to_twisted_ones() {
-    use partgrasp::score::FailureReason;
+    use partgrasp::stage::score::FailureReason;
     let (mut s, spec) = grasp20_episode("toothbrush", 3);
     assert_eq!(
         (spec.placement_seed, spec.seed),
@@ -935,10 +942,10 @@ fn grips_out_of_reach_fall_back_to_twisted_ones() {
         "not grasp20's episode"
     );
     let twists = std::mem::take(&mut s.settings.dexterous.fallback_twists);
-    let first_only = s.run_one(&spec);
+    let first_only = s.run_one(&spec).unwrap();
     assert!(no_grip_planned(&first_only), "{first_only:?}");
     s.settings.dexterous.fallback_twists = twists;
-    let with_fallback = s.run_one(&spec);
+    let with_fallback = s.run_one(&spec).unwrap();
     let rank = with_fallback.grasp_rank.expect("a grip is executed");
     assert!(
         rank >= first_only.grasp_candidates,
@@ -965,10 +972,10 @@ fn grips_out_of_reach_fall_back_to_twisted_ones() {
 fn the_open_hand_arrives_clear_of_the_lying_handle_it_used_to_press() {
     let (mut s, mut spec) = grasp20_episode("spatula", 2);
     // Traced on rapier, whose stiff arm drove the thumb on through the handle's top.
-    spec.engine = partgrasp::physics::EngineKind::Rapier;
-    let clear = s.run_one(&spec);
+    spec.engine = partgrasp::stage::physics::EngineKind::Rapier;
+    let clear = s.run_one(&spec).unwrap();
     s.settings.dexterous.open_max_penetration = s.settings.dexterous.max_penetration;
-    let pressing = s.run_one(&spec);
+    let pressing = s.run_one(&spec).unwrap();
     assert!(
         pressing.approach_contact_n > 100.0 && clear.approach_contact_n < 5.0,
         "4 mm allowance: {} N, 1 mm: {} N",
@@ -983,14 +990,14 @@ fn the_open_hand_arrives_clear_of_the_lying_handle_it_used_to_press() {
 /// hand that rose empty.
 #[test]
 fn a_pan_turning_in_a_grip_that_holds_is_scored_pivoted() {
-    use partgrasp::score::FailureReason;
+    use partgrasp::stage::score::FailureReason;
     let (s, spec) = grasp20_episode("frying_pan", 0);
     assert_eq!(
         (spec.placement_seed, spec.seed),
         (16831092561643478511, 5545455893867610670),
         "not grasp20's episode"
     );
-    let record = s.run_one(&spec);
+    let record = s.run_one(&spec).unwrap();
     assert_eq!(record.failure, Some(FailureReason::Pivoted), "{record:?}");
     let score = &s.settings.score;
     assert!(
@@ -1011,7 +1018,7 @@ fn a_pan_turning_in_a_grip_that_holds_is_scored_pivoted() {
 /// is what this pins, so it asserts the lift.
 #[test]
 fn the_thumb_post_holds_against_the_fingers_squeeze() {
-    use partgrasp::score::FailureReason;
+    use partgrasp::stage::score::FailureReason;
     let (mut s, mut spec) = grasp20_episode("pot_lid", 0);
     assert_eq!(
         (spec.placement_seed, spec.seed),
@@ -1019,12 +1026,12 @@ fn the_thumb_post_holds_against_the_fingers_squeeze() {
         "not grasp20's episode"
     );
     // Traced and measured on rapier (thumb_stiffness was chosen there).
-    spec.engine = partgrasp::physics::EngineKind::Rapier;
-    let stiff = s.run_one(&spec);
+    spec.engine = partgrasp::stage::physics::EngineKind::Rapier;
+    let stiff = s.run_one(&spec).unwrap();
     let rig = s.rigs.get_mut("ur5e_shadow").unwrap();
     assert_eq!(rig.robot.control.thumb_stiffness, Some(40.0));
     rig.robot.control.thumb_stiffness = None;
-    let soft = s.run_one(&spec);
+    let soft = s.run_one(&spec).unwrap();
     assert!(
         stiff.object_rise_m >= s.settings.score.min_rise
             && stiff.failure != Some(FailureReason::Slipped),

@@ -5,8 +5,8 @@
 mod common;
 
 use partgrasp::episode::EpisodeRecord;
-use partgrasp::scenario::Scenario;
-use partgrasp::sensor::SensorKind;
+use partgrasp::run::scenario::Scenario;
+use partgrasp::stage::sensor::SensorKind;
 
 fn run_smoke(sensor: Option<SensorKind>) -> Vec<EpisodeRecord> {
     let mut scenario = Scenario::load(&common::root().join("scenarios/smoke.toml")).unwrap();
@@ -18,7 +18,10 @@ fn run_smoke(sensor: Option<SensorKind>) -> Vec<EpisodeRecord> {
     let records = scenario
         .run(&dir.path().join("episodes.jsonl"), |_| {})
         .unwrap();
-    print!("{}", partgrasp::report::Report::new(&records).table());
+    print!(
+        "{}",
+        partgrasp::output::report::Report::new(&records).table()
+    );
     for r in &records {
         assert_eq!(
             r.success,
@@ -45,7 +48,7 @@ fn run_smoke(sensor: Option<SensorKind>) -> Vec<EpisodeRecord> {
 #[test]
 fn smoke_scenario_succeeds_on_at_least_80_percent_with_ideal_depth() {
     let records = run_smoke(Some(SensorKind::Ideal));
-    assert!(records.iter().all(|r| r.sensor == "ideal"));
+    assert!(records.iter().all(|r| r.sensor == SensorKind::Ideal));
     let successes = records.iter().filter(|r| r.success).count();
     assert!(successes >= 12, "only {successes}/15 succeeded");
 }
@@ -55,7 +58,7 @@ fn smoke_scenario_succeeds_on_at_least_80_percent_with_ideal_depth() {
 #[test]
 fn smoke_scenario_on_d415_analytic_depth_does_not_regress() {
     let records = run_smoke(None);
-    assert!(records.iter().all(|r| r.sensor == "analytic"));
+    assert!(records.iter().all(|r| r.sensor == SensorKind::Analytic));
     let successes = records.iter().filter(|r| r.success).count();
     assert!(
         successes >= 9,

@@ -4,8 +4,8 @@
 use std::path::Path;
 
 use nalgebra::Vector3;
-use partgrasp::math::{pose_error, Iso};
-use partgrasp::robot::{InverseKinematics, RobotModel, SerialChain, UrAnalyticIk};
+use partgrasp::base::math::{pose_error, Iso};
+use partgrasp::model::robot::{InverseKinematics, RobotModel, SerialChain, UrAnalyticIk};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::f64::consts::{PI, TAU};

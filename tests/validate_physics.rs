@@ -7,15 +7,15 @@ mod common;
 use nalgebra::Vector3;
 use parry3d::shape::SharedShape;
 use partgrasp::episode::EpisodeSettings;
-use partgrasp::physics::validate::{self, box_object, Bench};
-use partgrasp::physics::{EngineKind, PhysicsInvariants, PhysicsSettings};
-use partgrasp::scenario::Scenario;
-use partgrasp::score::FailureReason;
+use partgrasp::run::scenario::Scenario;
+use partgrasp::stage::physics::{EngineKind, PhysicsInvariants, PhysicsSettings};
+use partgrasp::stage::score::FailureReason;
+use partgrasp::tools::validate_physics::{self as validate, box_object, Bench};
 
 fn bench_with<'a>(
     settings: PhysicsSettings,
-    robot: &'a partgrasp::robot::Robot,
-    layout: &'a partgrasp::scene::Layout,
+    robot: &'a partgrasp::model::robot::Robot,
+    layout: &'a partgrasp::model::scene::Layout,
 ) -> Bench<'a> {
     Bench {
         engine: EngineKind::Rapier,
@@ -144,14 +144,14 @@ fn invariants_turn_a_soft_contact_episode_into_sim_fault() {
         .clone();
     // rapier's default contact softness is the trap this guards (dependencies.md).
     spec.engine = EngineKind::Rapier;
-    let stiff = scenario.run_one(&spec);
+    let stiff = scenario.run_one(&spec).unwrap();
     assert!(stiff.success, "the reference episode succeeds: {stiff:?}");
     let bounds = EpisodeSettings::default().invariants;
     assert!(stiff.invariants.violations(&bounds).is_empty());
 
     let mut soft = scenario;
     soft.settings.physics = rapier_default_softness();
-    let rec = soft.run_one(&spec);
+    let rec = soft.run_one(&spec).unwrap();
     println!("{:?}", rec.invariants);
     assert_eq!(rec.failure, Some(FailureReason::SimFault), "{rec:?}");
     assert!(!rec.success);

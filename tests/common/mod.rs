@@ -4,8 +4,8 @@
 use std::path::{Path, PathBuf};
 
 use partgrasp::episode::RobotRig;
-use partgrasp::robot::Robot;
-use partgrasp::scene::{Layout, ObjectSpec};
+use partgrasp::model::robot::Robot;
+use partgrasp::model::scene::{Layout, ObjectSpec};
 
 pub fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -47,14 +47,14 @@ pub fn partgrasp() -> std::process::Command {
 
 /// The 20 reference objects of the library, in catalog order.
 pub fn library_objects() -> Vec<ObjectSpec> {
-    partgrasp::scene::library::catalog()
+    partgrasp::model::scene::library::catalog()
         .map(|(name, ..)| object(name))
         .collect()
 }
 
 /// Every validation scene is among `checks` and every check passes (the table is printed).
-pub fn assert_every_validation_scene_passes(checks: &[partgrasp::physics::validate::Check]) {
-    print!("{}", partgrasp::physics::validate::table(checks));
+pub fn assert_every_validation_scene_passes(checks: &[partgrasp::tools::validate_physics::Check]) {
+    print!("{}", partgrasp::tools::validate_physics::table(checks));
     let scenes: std::collections::BTreeSet<&str> = checks.iter().map(|c| c.scene).collect();
     for scene in [
         "incline",

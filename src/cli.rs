@@ -1,0 +1,279 @@
+//! The command line's arguments, as clap parses them. Every choice is one of the library's own enums
+//! (`SensorKind`, `SegmenterKind`, `EngineKind`, `EngineChoice`, `RecordMode`), so a flag is validated
+//! once, here, and the library never sees a string.
+
+use std::path::PathBuf;
+
+use clap::{Parser, Subcommand};
+use partgrasp::output::recording::RecordMode;
+use partgrasp::run::manifest::EngineChoice;
+use partgrasp::stage::physics::EngineKind;
+use partgrasp::stage::segment::SegmenterKind;
+use partgrasp::stage::sensor::SensorKind;
+
+#[derive(Parser)]
+#[command(
+    name = "partgrasp",
+    version,
+    about = "Simulation-in-the-loop grasp testbed for language-grounded part segmenters"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand)]
+pub enum Command {
+    /// Run every episode of a scenario and write runs/<scenario>/<timestamp>/episodes.jsonl.
+    Run(Box<RunArgs>),
+    /// Run the sensor validation scenes (planes, bar before a wall) on both D415 models at 1280×720 and
+    /// print predicted vs measured. Exits non-zero if any check fails.
+    ValidateSensor {
+        /// Noise seed.
+        #[arg(long, default_value_t = 7)]
+        seed: u64,
+        /// Print the checks as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Write what the wrist camera sees in matching episodes (the episode stops after the capture):
+    /// `<out>/<episode id>/{depth.png, cloud.ply, view.ply, camera.json}` and, for active stereo, the IR
+    /// pair.
+    Render {
+        /// Scenario TOML.
+        scenario: PathBuf,
+        /// Episodes whose id contains this text (default: the first episode).
+        #[arg(long)]
+        episode: Option<String>,
+        /// Output folder.
+        #[arg(long, default_value = "renders")]
+        out: PathBuf,
+        /// Depth model instead of the scenario's.
+        #[arg(long, value_enum)]
+        sensor: Option<SensorKind>,
+    },
+    /// Write the MuJoCo model (MJCF) of an episode's scene, as the `mujoco` engine compiles it: open it in
+    /// MuJoCo's `simulate` to inspect bodies, geoms, actuators and contact pairs. Needs no MuJoCo.
+    Mjcf {
+        /// Scenario TOML.
+        scenario: PathBuf,
+        /// The episode whose scene to write (an id or a part of one; default: the first episode).
+        #[arg(long)]
+        episode: Option<String>,
+        /// Output file.
+        #[arg(long, default_value = "scene.xml")]
+        out: PathBuf,
+    },
+    /// The native segmenter: render its data set, train it, evaluate it.
+    Segmenter {
+        #[command(subcommand)]
+        command: SegmenterCommand,
+    },
+    /// Serve the native segmenter over partgrasp's HTTP protocol (docs/segmenter-protocol.md).
+    ServeSegmenter {
+        /// Model directory.
+        #[arg(long, default_value = "models/unipart-small")]
+        model: PathBuf,
+        /// Address to listen on.
+        #[arg(long, default_value = "127.0.0.1:8765")]
+        listen: String,
+    },
+    /// The object library: list, show (PNG colored by part), generate from the category generators.
+    Objects {
+        #[command(subcommand)]
+        command: ObjectsCommand,
+    },
+    /// Re-run one finished episode of a run from its manifest and check that it reproduces the
+    /// recorded result bit for bit (timings aside). Fails if any input file changed since the run.
+    Replay {
+        /// Run directory.
+        run: PathBuf,
+        /// The episode's id (as in episodes.jsonl).
+        episode: String,
+        /// Also write the replayed episode's Rerun recording to <run dir>/replays/<episode id>.rrd
+        /// (needs the `rerun` feature).
+        #[arg(long)]
+        record: bool,
+    },
+    /// Rewrite a run's report.json and report.md from its episodes.jsonl, and print the table.
+    Report {
+        /// Run directory (holding episodes.jsonl).
+        run: PathBuf,
+    },
+    /// Compare a candidate run with a baseline: per object × robot, the change in success with a
+    /// two-sided Fisher exact test (Holm-corrected). Exits 1 when any regression is found.
+    Compare {
+        /// Baseline: a run directory or its report.json.
+        baseline: PathBuf,
+        /// Candidate: a run directory or its report.json.
+        candidate: PathBuf,
+        /// Significance level after Holm's correction.
+        #[arg(long, default_value_t = 0.05)]
+        alpha: f64,
+        /// Also a regression: a drop in success rate larger than this (0–1), significant or not.
+        #[arg(long)]
+        max_drop: Option<f64>,
+        /// Also a regression: a candidate success rate below this (0–1).
+        #[arg(long)]
+        min_success: Option<f64>,
+        /// Write JUnit XML here (one test case per object × robot).
+        #[arg(long)]
+        junit: Option<PathBuf>,
+        /// Write the Markdown summary here (it is printed either way).
+        #[arg(long)]
+        markdown: Option<PathBuf>,
+        /// Print the comparison as JSON instead of Markdown.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Run the physics validation scenes (closed-form predictions vs what the engine does) and print
+    /// the predicted/measured table. Exits non-zero if any check fails.
+    ValidatePhysics {
+        /// Physics engine to validate.
+        #[arg(long, value_enum, default_value = "rapier")]
+        engine: EngineKind,
+        /// Robot folder (a parallel-jaw arm).
+        #[arg(long, default_value = "robots/franka_panda")]
+        robot: PathBuf,
+        /// Table layout.
+        #[arg(long, default_value = "scenes/tabletop.toml")]
+        layout: PathBuf,
+        /// Objects for the rest test (default: every object in scenes/objects).
+        #[arg(long)]
+        objects: Option<PathBuf>,
+        /// Print the checks as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+/// `partgrasp objects …`: the object library.
+#[derive(Subcommand)]
+pub enum ObjectsCommand {
+    /// List the objects in a folder: category, parts, mass and size.
+    List {
+        #[arg(long, default_value = "scenes/objects")]
+        dir: PathBuf,
+    },
+    /// Write a PNG of an object colored by part (three views), and print the color legend.
+    Show {
+        /// An object name (a file stem in --dir), or a path to an object TOML.
+        object: String,
+        #[arg(long, default_value = "scenes/objects")]
+        dir: PathBuf,
+        /// Output PNG (default: <object>.png).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Write object files from the category generators: the reference instance, or a seeded variant.
+    Generate {
+        /// Categories (default: all 20 reference objects).
+        names: Vec<String>,
+        /// Draw a variant with this seed instead of the reference instance.
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Output folder.
+        #[arg(long, default_value = "scenes/objects")]
+        out: PathBuf,
+        /// Write nothing; fail if a file in --out differs from what the generator makes.
+        #[arg(long)]
+        check: bool,
+    },
+}
+
+/// `partgrasp segmenter …`: the native UniPart-style model.
+#[derive(Subcommand)]
+pub enum SegmenterCommand {
+    /// Render the data engine's shards (train, held-out instances, held-out categories) into --data.
+    Data {
+        /// Training config (its `[data]` table).
+        #[arg(long, default_value = "models/unipart-small/train.toml")]
+        config: PathBuf,
+        #[arg(long, default_value = "data/unipart")]
+        data: PathBuf,
+        #[arg(long, default_value = "scenes/tabletop.toml")]
+        layout: PathBuf,
+    },
+    /// Train (rendering the data first if --data lacks it) and write the model directory to --out.
+    /// Resumes from <out>/checkpoint when one is there.
+    Train {
+        #[arg(long, default_value = "models/unipart-small/train.toml")]
+        config: PathBuf,
+        #[arg(long, default_value = "data/unipart")]
+        data: PathBuf,
+        #[arg(long, default_value = "models/unipart-small")]
+        out: PathBuf,
+        #[arg(long, default_value = "scenes/tabletop.toml")]
+        layout: PathBuf,
+        /// Scenario files whose prompts are embedded into the model (offline runs).
+        #[arg(long, default_values = ["scenarios/grasp20.toml", "scenarios/grasp20-quick.toml", "scenarios/smoke.toml", "scenarios/shadow-quick.toml"])]
+        scenarios: Vec<PathBuf>,
+        /// Threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// The paper's metric (mean IoU per cloud over its parts, averaged) on the held-out splits, for the
+    /// model, the oracle and the whole-object baseline; prints Markdown (or JSON).
+    Eval {
+        /// Model directory.
+        #[arg(long, default_value = "models/unipart-small")]
+        model: PathBuf,
+        #[arg(long, default_value = "data/unipart")]
+        data: PathBuf,
+        /// Training config (to render the data if --data lacks it).
+        #[arg(long, default_value = "models/unipart-small/train.toml")]
+        config: PathBuf,
+        #[arg(long, default_value = "scenes/tabletop.toml")]
+        layout: PathBuf,
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(clap::Args)]
+pub struct RunArgs {
+    /// Scenario TOML (e.g. scenarios/smoke.toml); not needed with --resume.
+    #[arg(required_unless_present = "resume")]
+    pub scenario: Option<PathBuf>,
+    /// Continue an interrupted run in this directory: its manifest names the scenario (whose hash must
+    /// still match) and the options it ran with; finished episodes are kept, the rest are run.
+    #[arg(long, conflicts_with_all = ["out", "only", "sensor", "segmenter", "captures", "engine", "record"])]
+    pub resume: Option<PathBuf>,
+    /// Parent folder of run directories.
+    #[arg(long, default_value = "runs")]
+    pub runs: PathBuf,
+    /// Exact run directory to write (overrides --runs).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Worker threads (default: all cores). Results do not depend on it.
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Run only episodes whose id contains this text.
+    #[arg(long)]
+    pub only: Option<String>,
+    /// Depth model instead of the scenario's (an ablation without editing the file).
+    #[arg(long, value_enum)]
+    pub sensor: Option<SensorKind>,
+    /// Segmenter instead of the scenario's: `native` (the shipped model), `oracle` (ground truth) or
+    /// `remote` (the HTTP server in the scenario's `[settings.remote_segmenter]`).
+    #[arg(long, value_enum)]
+    pub segmenter: Option<SegmenterKind>,
+    /// Also write every episode's capture to <run dir>/captures/<episode id>/.
+    #[arg(long)]
+    pub captures: bool,
+    /// Physics engine instead of the scenario's. `both` runs every episode on rapier, then the same
+    /// grasp plan on MuJoCo, and the report adds an agreement table (MuJoCo needs the default `mujoco` feature).
+    #[arg(long, value_enum)]
+    pub engine: Option<EngineChoice>,
+    /// Rerun recordings: `failed` (default in builds with the `rerun` feature) writes
+    /// <run dir>/failures/<episode id>.rrd for each episode that did not succeed, `all` writes every
+    /// episode to <run dir>/recordings/, `none` writes nothing (the only mode without the feature).
+    #[arg(long, value_enum)]
+    pub record: Option<RecordMode>,
+    /// No progress bar or table.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Print the per-object summary as JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}

@@ -1,0 +1,346 @@
+//! Imported meshes as objects: OBJ groups/objects (`tobj`) or glTF/GLB named nodes/meshes (`gltf`)
+//! become parts, and each part's triangles are decomposed into convex pieces with parry's VHACD so the
+//! object can be simulated as a dynamic compound (a triangle mesh cannot carry mass or collide robustly
+//! with other meshes in rapier).
+//!
+//! VHACD takes 0.1–2 s per part, so decompositions are cached on disk, keyed by a hash of the mesh
+//! file's bytes, the part, the import transform and the VHACD settings: editing the mesh invalidates
+//! the entry, and a damaged entry is recomputed rather than trusted. The cache lives in
+//! `$PARTGRASP_CACHE_DIR`, else `$XDG_CACHE_HOME/partgrasp`, else `~/.cache/partgrasp`.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use nalgebra::{Matrix4, Point3};
+use parry3d::math::Vector as GVec;
+use parry3d::shape::SharedShape;
+use parry3d::transformation::vhacd::{VHACDParameters, VHACD};
+use serde::{Deserialize, Serialize};
+use xxhash_rust::xxh3::xxh3_64;
+
+use crate::base::error::{Error, Result};
+use crate::base::math::Iso;
+
+/// Which axis of the file points up. glTF's convention is +y; OBJ has none (we default to +z).
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum UpAxis {
+    Y,
+    Z,
+}
+
+/// `mesh = { file = "drill.glb", scale = 0.001 }` in an object file.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct MeshSource {
+    /// Relative to the object file. `.obj`, `.glb` or `.gltf` (with its buffers in files, not data URIs).
+    pub file: PathBuf,
+    /// Multiplies every coordinate: 0.001 for a file in millimetres.
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub scale: f64,
+    /// Defaults to `y` for glTF (its convention), `z` for OBJ.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub up: Option<UpAxis>,
+    /// VHACD voxel resolution (64 unless given): higher follows concavities more closely, slower.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub resolution: Option<u32>,
+}
+
+fn one() -> f64 {
+    1.0
+}
+fn is_one(v: &f64) -> bool {
+    *v == 1.0
+}
+
+/// Parts decomposed from one mesh file, taken out one by one while the object's parts are built.
+pub struct ImportedMesh {
+    pub file: PathBuf,
+    groups: BTreeMap<String, Vec<(Iso, SharedShape)>>,
+}
+
+impl ImportedMesh {
+    pub fn take(&mut self, name: &str) -> Option<Vec<(Iso, SharedShape)>> {
+        self.groups.remove(name)
+    }
+    /// Groups not taken yet.
+    pub fn names(&self) -> Vec<String> {
+        self.groups.keys().cloned().collect()
+    }
+}
+
+/// Triangles of one named group, in metres, z up.
+struct Group {
+    vertices: Vec<[f64; 3]>,
+    triangles: Vec<[u32; 3]>,
+}
+
+#[derive(Serialize, Deserialize)]
+struct CacheEntry {
+    hulls: Vec<Vec<[f32; 3]>>,
+}
+
+/// Bump when the decomposition or its inputs change meaning, so old cache entries are ignored.
+const CACHE_VERSION: u32 = 1;
+
+pub fn cache_dir() -> Option<PathBuf> {
+    let env = |k: &str| {
+        std::env::var_os(k)
+            .filter(|v| !v.is_empty())
+            .map(PathBuf::from)
+    };
+    env("PARTGRASP_CACHE_DIR")
+        .or_else(|| env("XDG_CACHE_HOME").map(|d| d.join("partgrasp")))
+        .or_else(|| env("HOME").map(|d| d.join(".cache").join("partgrasp")))
+}
+
+pub fn import(src: &MeshSource, object_file: &Path) -> Result<ImportedMesh> {
+    let file = object_file
+        .parent()
+        .unwrap_or(Path::new("."))
+        .join(&src.file);
+    let mesh_err = |message: String| Error::Mesh {
+        path: file.clone(),
+        message,
+    };
+    if !(src.scale > 0.0 && src.scale.is_finite()) {
+        return Err(Error::invalid(
+            object_file,
+            "mesh.scale",
+            "a positive number",
+        ));
+    }
+    let bytes = std::fs::read(&file).map_err(|source| Error::Io {
+        path: file.clone(),
+        source,
+    })?;
+    let ext = file
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.to_ascii_lowercase());
+    let (groups, default_up) = match ext.as_deref() {
+        Some("obj") => (read_obj(&bytes).map_err(mesh_err)?, UpAxis::Z),
+        Some("glb") | Some("gltf") => (read_gltf(&bytes, &file).map_err(mesh_err)?, UpAxis::Y),
+        _ => {
+            return Err(Error::invalid(
+                object_file,
+                "mesh.file",
+                "a .obj, .glb or .gltf file",
+            ))
+        }
+    };
+    if groups.is_empty() {
+        return Err(Error::Mesh {
+            path: file,
+            message: "no named group, object, node or mesh with triangles".into(),
+        });
+    }
+    let up = src.up.unwrap_or(default_up);
+    let resolution = src.resolution.unwrap_or(64);
+    if !(8..=256).contains(&resolution) {
+        return Err(Error::invalid(
+            object_file,
+            "mesh.resolution",
+            "a VHACD resolution from 8 to 256",
+        ));
+    }
+    let file_hash = xxh3_64(&bytes);
+    let cache = cache_dir();
+    let mut out = BTreeMap::new();
+    for (name, g) in groups {
+        let key = format!(
+            "v{CACHE_VERSION}-{file_hash:016x}-{name}-{}-{up:?}-{resolution}",
+            src.scale
+        );
+        let entry = cache.as_ref().map(|d| {
+            d.join("vhacd")
+                .join(format!("{:016x}.json", xxh3_64(key.as_bytes())))
+        });
+        let cached = entry
+            .as_ref()
+            .and_then(|p| std::fs::read(p).ok())
+            .and_then(|b| serde_json::from_slice::<CacheEntry>(&b).ok());
+        let hulls = match cached {
+            Some(c) => c.hulls,
+            None => {
+                let hulls = decompose(&g, src.scale, up, resolution);
+                if let Some(p) = &entry {
+                    // Best effort: a read-only cache only costs time.
+                    let _ = write_atomically(
+                        p,
+                        &CacheEntry {
+                            hulls: hulls.clone(),
+                        },
+                    );
+                }
+                hulls
+            }
+        };
+        let pieces: Vec<_> = hulls
+            .iter()
+            .filter_map(|h| {
+                let pts: Vec<GVec> = h.iter().map(|p| GVec::new(p[0], p[1], p[2])).collect();
+                SharedShape::convex_hull(&pts).map(|s| (Iso::identity(), s))
+            })
+            .collect();
+        if pieces.is_empty() {
+            return Err(Error::Mesh {
+                path: file,
+                message: format!(
+                    "group `{name}` has no volume to decompose (is it a closed surface?)"
+                ),
+            });
+        }
+        out.insert(name, pieces);
+    }
+    Ok(ImportedMesh { file, groups: out })
+}
+
+fn write_atomically(path: &Path, entry: &CacheEntry) -> std::io::Result<()> {
+    let dir = path.parent().unwrap_or(Path::new("."));
+    std::fs::create_dir_all(dir)?;
+    let tmp = path.with_extension(format!("tmp{}", std::process::id()));
+    std::fs::write(
+        &tmp,
+        serde_json::to_vec(entry).map_err(std::io::Error::other)?,
+    )?;
+    std::fs::rename(tmp, path)
+}
+
+fn decompose(g: &Group, scale: f64, up: UpAxis, resolution: u32) -> Vec<Vec<[f32; 3]>> {
+    let verts: Vec<GVec> = g
+        .vertices
+        .iter()
+        .map(|&[x, y, z]| {
+            let [x, y, z] = match up {
+                UpAxis::Z => [x, y, z],
+                // +90° about x: file +y becomes our +z.
+                UpAxis::Y => [x, -z, y],
+            };
+            GVec::new((x * scale) as f32, (y * scale) as f32, (z * scale) as f32)
+        })
+        .collect();
+    let params = VHACDParameters {
+        resolution,
+        ..VHACDParameters::default()
+    };
+    let decomposition = VHACD::decompose(&params, &verts, &g.triangles, true);
+    decomposition
+        .compute_exact_convex_hulls(&verts, &g.triangles)
+        .into_iter()
+        .map(|(pts, _)| pts.iter().map(|p| [p.x, p.y, p.z]).collect())
+        .collect()
+}
+
+fn read_obj(bytes: &[u8]) -> std::result::Result<BTreeMap<String, Group>, String> {
+    let options = tobj::LoadOptions {
+        triangulate: true,
+        single_index: true,
+        ..Default::default()
+    };
+    let (models, _materials) = tobj::load_obj_buf(&mut &bytes[..], &options, |_| {
+        // Materials do not matter to geometry; a missing .mtl is not an error.
+        Ok(Default::default())
+    })
+    .map_err(|e| format!("not a valid OBJ file: {e}"))?;
+    let mut groups: BTreeMap<String, Group> = BTreeMap::new();
+    for m in models {
+        if m.mesh.indices.is_empty() {
+            continue;
+        }
+        let g = groups.entry(m.name.clone()).or_insert(Group {
+            vertices: Vec::new(),
+            triangles: Vec::new(),
+        });
+        let base = g.vertices.len() as u32;
+        g.vertices.extend(
+            m.mesh
+                .positions
+                .chunks_exact(3)
+                .map(|p| [p[0] as f64, p[1] as f64, p[2] as f64]),
+        );
+        g.triangles.extend(
+            m.mesh
+                .indices
+                .chunks_exact(3)
+                .map(|t| [base + t[0], base + t[1], base + t[2]]),
+        );
+    }
+    Ok(groups)
+}
+
+fn read_gltf(bytes: &[u8], file: &Path) -> std::result::Result<BTreeMap<String, Group>, String> {
+    let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| format!("not a valid glTF/GLB: {e}"))?;
+    let dir = file.parent().unwrap_or(Path::new("."));
+    let mut buffers = Vec::new();
+    for b in gltf.buffers() {
+        let data = match b.source() {
+            gltf::buffer::Source::Bin => gltf
+                .blob
+                .clone()
+                .ok_or("buffer refers to a GLB binary chunk that is missing")?,
+            gltf::buffer::Source::Uri(uri) if !uri.starts_with("data:") => {
+                std::fs::read(dir.join(uri)).map_err(|e| format!("buffer {uri}: {e}"))?
+            }
+            gltf::buffer::Source::Uri(_) => {
+                return Err("data: URI buffers are not supported; use a .glb or a .bin file".into())
+            }
+        };
+        buffers.push(data);
+    }
+    let scene = gltf
+        .default_scene()
+        .or_else(|| gltf.scenes().next())
+        .ok_or("the file has no scene")?;
+    let mut groups: BTreeMap<String, Group> = BTreeMap::new();
+    let mut stack: Vec<(gltf::Node, Matrix4<f64>)> =
+        scene.nodes().map(|n| (n, Matrix4::identity())).collect();
+    while let Some((node, parent)) = stack.pop() {
+        let local = Matrix4::from_fn(|r, c| node.transform().matrix()[c][r] as f64);
+        let world = parent * local;
+        if let Some(mesh) = node.mesh() {
+            let name = node
+                .name()
+                .or(mesh.name())
+                .map(str::to_string)
+                .unwrap_or_else(|| format!("node{}", node.index()));
+            let g = groups.entry(name).or_insert(Group {
+                vertices: Vec::new(),
+                triangles: Vec::new(),
+            });
+            for prim in mesh.primitives() {
+                if prim.mode() != gltf::mesh::Mode::Triangles {
+                    continue;
+                }
+                let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d[..]));
+                let Some(positions) = reader.read_positions() else {
+                    continue;
+                };
+                let base = g.vertices.len() as u32;
+                g.vertices.extend(positions.map(|p| {
+                    let q =
+                        world.transform_point(&Point3::new(p[0] as f64, p[1] as f64, p[2] as f64));
+                    [q.x, q.y, q.z]
+                }));
+                let n = g.vertices.len() as u32 - base;
+                let idx: Vec<u32> = match reader.read_indices() {
+                    Some(i) => i.into_u32().collect(),
+                    None => (0..n).collect(),
+                };
+                if idx.iter().any(|&i| i >= n) {
+                    return Err(format!(
+                        "mesh of node `{}` indexes past its vertices",
+                        node.index()
+                    ));
+                }
+                g.triangles.extend(
+                    idx.chunks_exact(3)
+                        .map(|t| [base + t[0], base + t[1], base + t[2]]),
+                );
+            }
+        }
+        stack.extend(node.children().map(|c| (c, world)));
+    }
+    groups.retain(|_, g| !g.triangles.is_empty());
+    Ok(groups)
+}

@@ -1,0 +1,301 @@
+//! Regression runs: a candidate run against a baseline, per object × robot and overall. The change in
+//! success is tested with a two-sided Fisher exact test (small counts: 5–20 episodes per object), the
+//! per-object p-values Holm-corrected; a significant drop, a drop beyond `max_drop`, or a success rate
+//! under `min_success` is a regression. Output: a Markdown summary fit for a pull-request comment and
+//! JUnit XML (one test case per object × robot) for CI systems.
+//!
+//! Fisher's test and Holm's step-down are a few lines each; the statistics crates we know (`statrs`)
+//! offer distributions but neither test.
+
+use std::fmt::Write;
+
+use serde::Serialize;
+
+use super::{ObjectSummary, Report};
+
+/// When a change counts as a regression.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Thresholds {
+    /// Significance level of the Holm-corrected Fisher test.
+    pub alpha: f64,
+    /// A drop in success rate larger than this is a regression regardless of significance.
+    pub max_drop: Option<f64>,
+    /// A candidate success rate below this is a regression.
+    pub min_success: Option<f64>,
+}
+
+impl Thresholds {
+    /// Command-line values where given, else the candidate scenario's `[thresholds]`.
+    pub fn or_scenario(self, scenario: &super::ScenarioThresholds) -> Self {
+        Thresholds {
+            alpha: self.alpha,
+            max_drop: self.max_drop.or(scenario.max_drop),
+            min_success: self.min_success.or(scenario.min_success),
+        }
+    }
+}
+
+impl Default for Thresholds {
+    fn default() -> Self {
+        Thresholds {
+            alpha: 0.05,
+            max_drop: None,
+            min_success: None,
+        }
+    }
+}
+
+/// One object × robot (or the overall line).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Change {
+    pub object: String,
+    pub robot: String,
+    pub baseline: (usize, usize),
+    pub candidate: (usize, usize),
+    /// Candidate minus baseline success rate.
+    pub delta: f64,
+    /// Two-sided Fisher exact p-value.
+    pub p: f64,
+    /// Holm-corrected across the objects (the overall line keeps its own p).
+    pub p_adjusted: f64,
+    /// Why this is a regression, if it is.
+    pub regression: Option<String>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Comparison {
+    pub thresholds: Thresholds,
+    pub objects: Vec<Change>,
+    pub overall: Change,
+    /// Objects present in only one of the two runs.
+    pub unmatched: Vec<String>,
+}
+
+impl Comparison {
+    pub fn regressions(&self) -> usize {
+        self.objects
+            .iter()
+            .filter(|c| c.regression.is_some())
+            .count()
+            + usize::from(self.overall.regression.is_some())
+    }
+}
+
+fn ln_factorial(n: usize) -> f64 {
+    (2..=n).map(|k| (k as f64).ln()).sum()
+}
+
+/// Two-sided Fisher exact test of the 2×2 table [[a, b], [c, d]]: the probability, under fixed margins,
+/// of every table at most as likely as the observed one.
+pub fn fisher_exact(a: usize, b: usize, c: usize, d: usize) -> f64 {
+    let (row1, row2, col1) = (a + b, c + d, a + c);
+    let n = row1 + row2;
+    let ln_p = |x: usize| {
+        // P(top-left = x) = C(row1, x) C(row2, col1 − x) / C(n, col1)
+        ln_factorial(row1) - ln_factorial(x) - ln_factorial(row1 - x) + ln_factorial(row2)
+            - ln_factorial(col1 - x)
+            - ln_factorial(row2 + x - col1)
+            - (ln_factorial(n) - ln_factorial(col1) - ln_factorial(n - col1))
+    };
+    let lo = col1.saturating_sub(row2);
+    let hi = col1.min(row1);
+    let observed = ln_p(a);
+    let p: f64 = (lo..=hi)
+        .map(ln_p)
+        .filter(|&l| l <= observed + 1e-7)
+        .map(f64::exp)
+        .sum();
+    p.min(1.0)
+}
+
+/// Holm's step-down adjustment of `p` (same order out as in).
+pub fn holm(p: &[f64]) -> Vec<f64> {
+    let m = p.len();
+    let mut order: Vec<usize> = (0..m).collect();
+    order.sort_by(|&i, &j| p[i].total_cmp(&p[j]));
+    let mut adjusted = vec![0.0; m];
+    let mut running: f64 = 0.0;
+    for (rank, &i) in order.iter().enumerate() {
+        running = running.max(((m - rank) as f64 * p[i]).min(1.0));
+        adjusted[i] = running;
+    }
+    adjusted
+}
+
+fn change(object: &str, robot: &str, base: (usize, usize), cand: (usize, usize)) -> Change {
+    let rate = |(k, n): (usize, usize)| k as f64 / n.max(1) as f64;
+    let p = fisher_exact(base.0, base.1 - base.0, cand.0, cand.1 - cand.0);
+    Change {
+        object: object.to_string(),
+        robot: robot.to_string(),
+        baseline: base,
+        candidate: cand,
+        delta: rate(cand) - rate(base),
+        p,
+        p_adjusted: p,
+        regression: None,
+    }
+}
+
+fn judge(c: &mut Change, t: &Thresholds) {
+    let rate = c.candidate.0 as f64 / c.candidate.1.max(1) as f64;
+    c.regression = if c.delta < 0.0 && c.p_adjusted < t.alpha {
+        Some(format!(
+            "significant drop (p = {:.4} after Holm, α = {})",
+            c.p_adjusted, t.alpha
+        ))
+    } else if t.max_drop.is_some_and(|m| -c.delta > m + 1e-12) {
+        Some(format!(
+            "dropped {:.1} points, more than max_drop {:.1}",
+            -100.0 * c.delta,
+            100.0 * t.max_drop.unwrap_or(0.0)
+        ))
+    } else if t.min_success.is_some_and(|m| rate < m - 1e-12) {
+        Some(format!(
+            "success {:.1} % below min_success {:.1} %",
+            100.0 * rate,
+            100.0 * t.min_success.unwrap_or(0.0)
+        ))
+    } else {
+        None
+    };
+}
+
+/// Compares two reports.
+pub fn compare(baseline: &Report, candidate: &Report, thresholds: Thresholds) -> Comparison {
+    let key = |o: &ObjectSummary| (o.object.clone(), o.robot.clone(), o.engine);
+    let mut objects = Vec::new();
+    let mut unmatched = Vec::new();
+    for b in &baseline.objects {
+        match candidate.objects.iter().find(|c| key(c) == key(b)) {
+            Some(c) => objects.push(change(
+                &b.object,
+                &b.robot_label(),
+                (b.successes, b.episodes),
+                (c.successes, c.episodes),
+            )),
+            None => unmatched.push(format!(
+                "{} × {} (baseline only)",
+                b.object,
+                b.robot_label()
+            )),
+        }
+    }
+    for c in &candidate.objects {
+        if !baseline.objects.iter().any(|b| key(b) == key(c)) {
+            unmatched.push(format!(
+                "{} × {} (candidate only)",
+                c.object,
+                c.robot_label()
+            ));
+        }
+    }
+    let adjusted = holm(&objects.iter().map(|c| c.p).collect::<Vec<_>>());
+    for (c, p) in objects.iter_mut().zip(adjusted) {
+        c.p_adjusted = p;
+        judge(c, &thresholds);
+    }
+    let mut overall = change(
+        "overall",
+        "all",
+        (baseline.successes, baseline.episodes),
+        (candidate.successes, candidate.episodes),
+    );
+    judge(&mut overall, &thresholds);
+    Comparison {
+        thresholds,
+        objects,
+        overall,
+        unmatched,
+    }
+}
+
+impl Comparison {
+    /// A Markdown summary for a pull-request comment.
+    pub fn markdown(&self) -> String {
+        let mut s = String::new();
+        let verdict = match self.regressions() {
+            0 => "no regression".to_string(),
+            n => format!("**{n} regression(s)**"),
+        };
+        let _ = writeln!(s, "### partgrasp compare: {verdict}\n");
+        let _ = writeln!(
+            s,
+            "| object | robot | baseline | candidate | change | p (Fisher) | p (Holm) | verdict |"
+        );
+        let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
+        for c in self.objects.iter().chain(std::iter::once(&self.overall)) {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {}/{} | {}/{} | {:+.1} pts | {:.4} | {:.4} | {} |",
+                c.object,
+                c.robot,
+                c.baseline.0,
+                c.baseline.1,
+                c.candidate.0,
+                c.candidate.1,
+                100.0 * c.delta,
+                c.p,
+                c.p_adjusted,
+                c.regression.as_deref().unwrap_or("ok")
+            );
+        }
+        if !self.unmatched.is_empty() {
+            let _ = writeln!(s, "\nNot compared: {}", self.unmatched.join(", "));
+        }
+        s
+    }
+
+    /// JUnit XML: one test case per object × robot plus the overall line; a regression is a failure.
+    pub fn junit(&self, suite: &str) -> String {
+        let esc = super::escape_xml;
+        let cases: Vec<&Change> = self.objects.iter().chain([&self.overall]).collect();
+        let failures = cases.iter().filter(|c| c.regression.is_some()).count();
+        let mut s = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
+        let _ = writeln!(
+            s,
+            "<testsuites name=\"partgrasp compare\" tests=\"{}\" failures=\"{failures}\">",
+            cases.len()
+        );
+        let _ = writeln!(
+            s,
+            "  <testsuite name=\"{}\" tests=\"{}\" failures=\"{failures}\" errors=\"0\" skipped=\"0\">",
+            esc(suite),
+            cases.len()
+        );
+        for c in cases {
+            let name = esc(&format!("{} × {}", c.object, c.robot));
+            let detail = format!(
+                "baseline {}/{}, candidate {}/{}, change {:+.1} points, p {:.4}, Holm p {:.4}",
+                c.baseline.0,
+                c.baseline.1,
+                c.candidate.0,
+                c.candidate.1,
+                100.0 * c.delta,
+                c.p,
+                c.p_adjusted
+            );
+            match &c.regression {
+                None => {
+                    let _ = writeln!(
+                        s,
+                        "    <testcase classname=\"{}\" name=\"{name}\" time=\"0\"><system-out>{}</system-out></testcase>",
+                        esc(suite),
+                        esc(&detail)
+                    );
+                }
+                Some(why) => {
+                    let _ = writeln!(
+                        s,
+                        "    <testcase classname=\"{}\" name=\"{name}\" time=\"0\"><failure message=\"{}\" type=\"regression\">{}</failure></testcase>",
+                        esc(suite),
+                        esc(why),
+                        esc(&detail)
+                    );
+                }
+            }
+        }
+        s.push_str("  </testsuite>\n</testsuites>\n");
+        s
+    }
+}

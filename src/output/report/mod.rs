@@ -1,0 +1,545 @@
+//! Summaries of finished episodes ([`Report`]): the per-object table printed after a run, `report.json` (machine
+//! readable) and `report.md`, with Wilson 95 % intervals on every success rate and the overall numbers in
+//! the UniPart paper's form.
+
+use std::collections::BTreeMap;
+use std::fmt::Write;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::base::error::{Error, Result};
+use crate::episode::EpisodeRecord;
+use crate::stage::physics::EngineKind;
+
+pub mod agreement;
+pub mod compare;
+pub mod html;
+pub mod timings;
+
+/// The UniPart paper's real-robot numbers (`facts.md`): part-segmentation accuracy and grasp success.
+pub const PAPER_SEGMENTATION_ACCURACY: f64 = 0.905;
+pub const PAPER_GRASP_SUCCESS: f64 = 0.850;
+
+/// A segmentation counts as accurate when its IoU with the true part is at least this (the paper judged
+/// by inspection; IoU ≥ 0.5 is the usual stand-in).
+pub const ACCURATE_IOU: f64 = 0.5;
+
+/// Wilson score interval at 95 % (z = 1.96) for `k` successes in `n` trials; (0, 1) when n = 0.
+pub fn wilson_interval(k: usize, n: usize) -> (f64, f64) {
+    if n == 0 {
+        return (0.0, 1.0);
+    }
+    let z = 1.959_963_984_540_054_f64;
+    let (n, p) = (n as f64, k as f64 / n as f64);
+    let denom = 1.0 + z * z / n;
+    let centre = (p + z * z / (2.0 * n)) / denom;
+    let half = z * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt() / denom;
+    ((centre - half).max(0.0), (centre + half).min(1.0))
+}
+
+/// Aggregate of the episodes of one object × robot.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct ObjectSummary {
+    pub object: String,
+    pub part: String,
+    pub robot: String,
+    /// The physics engine the episodes ran on (reports from before engines were recorded: rapier).
+    #[serde(default = "default_engine")]
+    pub engine: EngineKind,
+    /// Whether the run mixed engines, so every row names its engine.
+    #[serde(skip)]
+    pub show_engine: bool,
+    pub episodes: usize,
+    pub successes: usize,
+    /// Episodes whose physics crossed an invariant bound (scored `sim_fault`, neither success nor
+    /// a grasp failure).
+    pub sim_faults: usize,
+    pub mean_seg_iou: Option<f64>,
+    /// Fraction of episodes whose segmentation IoU is ≥ 0.5 (of those with an IoU).
+    pub seg_accuracy: Option<f64>,
+    /// Wilson 95 % interval of the success rate.
+    pub success_interval: (f64, f64),
+    pub failures: BTreeMap<String, usize>,
+}
+
+fn default_engine() -> EngineKind {
+    EngineKind::Rapier
+}
+
+impl ObjectSummary {
+    /// The robot, with the engine when it is not the default one or the run mixed engines.
+    pub fn robot_label(&self) -> String {
+        robot_label(&self.robot, self.engine, self.show_engine)
+    }
+
+    pub fn success_rate(&self) -> f64 {
+        self.successes as f64 / self.episodes.max(1) as f64
+    }
+
+    /// Its success, interval, seg IoU, seg accuracy and sim-fault cells ([`outcome_cells`]).
+    pub(crate) fn cells(&self) -> [String; 5] {
+        outcome_cells(
+            self.successes,
+            self.episodes,
+            self.success_interval,
+            self.mean_seg_iou,
+            self.seg_accuracy,
+            self.sim_faults,
+        )
+    }
+
+    /// The failure counts as `reason{kv}count`, joined by `sep` ("-" when there are none).
+    pub fn failure_list(&self, kv: &str, sep: &str) -> String {
+        if self.failures.is_empty() {
+            return "-".to_string();
+        }
+        self.failures
+            .iter()
+            .map(|(k, v)| format!("{k}{kv}{v}"))
+            .collect::<Vec<_>>()
+            .join(sep)
+    }
+}
+
+/// Overall numbers of one robot (on one engine), so a run of several robots reads side by side.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct RobotSummary {
+    /// The robot, with its engine as the per-object rows name it.
+    pub robot: String,
+    pub episodes: usize,
+    pub successes: usize,
+    /// Wilson 95 % interval of the success rate.
+    pub success_interval: (f64, f64),
+    pub sim_faults: usize,
+    pub mean_seg_iou: Option<f64>,
+    pub seg_accuracy: Option<f64>,
+}
+
+impl RobotSummary {
+    pub fn success_rate(&self) -> f64 {
+        self.successes as f64 / self.episodes.max(1) as f64
+    }
+
+    /// Its success, interval, seg IoU, seg accuracy and sim-fault cells ([`outcome_cells`]).
+    pub(crate) fn cells(&self) -> [String; 5] {
+        outcome_cells(
+            self.successes,
+            self.episodes,
+            self.success_interval,
+            self.mean_seg_iou,
+            self.seg_accuracy,
+            self.sim_faults,
+        )
+    }
+
+    /// "robot: k/n (x %, 95 % interval a–b %), sim faults m, seg IoU v".
+    pub fn line(&self) -> String {
+        format!(
+            "{}: {}/{} ({:.1} %, 95 % interval {:.1}–{:.1} %), sim faults {}, mean seg IoU {}",
+            self.robot,
+            self.successes,
+            self.episodes,
+            100.0 * self.success_rate(),
+            100.0 * self.success_interval.0,
+            100.0 * self.success_interval.1,
+            self.sim_faults,
+            self.mean_seg_iou
+                .map_or("-".to_string(), |v| format!("{v:.3}"))
+        )
+    }
+}
+
+/// The cells a table row of successes shares after its labels and episode count: success as
+/// "k/n (x %)", its 95 % interval, mean seg IoU, seg accuracy@0.5 and sim faults.
+pub(crate) fn outcome_cells(
+    successes: usize,
+    episodes: usize,
+    interval: (f64, f64),
+    mean_seg_iou: Option<f64>,
+    seg_accuracy: Option<f64>,
+    sim_faults: usize,
+) -> [String; 5] {
+    [
+        format!(
+            "{successes}/{episodes} ({:.1} %)",
+            100.0 * successes as f64 / episodes.max(1) as f64
+        ),
+        format!("{:.1}–{:.1} %", 100.0 * interval.0, 100.0 * interval.1),
+        mean_seg_iou.map_or("-".to_string(), |v| format!("{v:.3}")),
+        seg_accuracy.map_or("-".to_string(), |v| format!("{:.0} %", 100.0 * v)),
+        sim_faults.to_string(),
+    ]
+}
+
+/// One summary per robot label (robot, and engine where the rows name it), in name order.
+pub fn summarize_robots(records: &[EpisodeRecord]) -> Vec<RobotSummary> {
+    let engines: std::collections::BTreeSet<&str> =
+        records.iter().map(|r| r.engine.name()).collect();
+    let mut groups: BTreeMap<String, Vec<&EpisodeRecord>> = BTreeMap::new();
+    for r in records {
+        groups
+            .entry(robot_label(&r.robot, r.engine, engines.len() > 1))
+            .or_default()
+            .push(r);
+    }
+    groups
+        .into_iter()
+        .map(|(robot, rs)| {
+            let ious: Vec<f64> = rs.iter().filter_map(|r| r.seg_iou).collect();
+            let successes = rs.iter().filter(|r| r.success).count();
+            RobotSummary {
+                robot,
+                episodes: rs.len(),
+                successes,
+                success_interval: wilson_interval(successes, rs.len()),
+                sim_faults: count_sim_faults(rs.iter().copied()),
+                mean_seg_iou: mean(&ious),
+                seg_accuracy: seg_accuracy(&ious),
+            }
+        })
+        .collect()
+}
+
+/// A robot's name in the report's rows, with the engine when it is not the default one or the run
+/// mixed engines (`show_engine`).
+fn robot_label(robot: &str, engine: EngineKind, show_engine: bool) -> String {
+    if show_engine || engine != EngineKind::default() {
+        format!("{robot} ({engine})")
+    } else {
+        robot.to_string()
+    }
+}
+
+/// Text made safe for XML/HTML character data and attribute values.
+pub(crate) fn escape_xml(t: &str) -> String {
+    t.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+fn mean(values: &[f64]) -> Option<f64> {
+    (!values.is_empty()).then(|| values.iter().sum::<f64>() / values.len() as f64)
+}
+
+fn count_sim_faults<'a>(records: impl IntoIterator<Item = &'a EpisodeRecord>) -> usize {
+    records
+        .into_iter()
+        .filter(|r| r.failure == Some(crate::stage::score::FailureReason::SimFault))
+        .count()
+}
+
+/// Groups records by (object, robot, engine), in name order.
+pub fn summarize(records: &[EpisodeRecord]) -> Vec<ObjectSummary> {
+    // Keyed by the engine's name, so rows sort as they always have (mujoco before rapier).
+    let mut groups: BTreeMap<(String, String, &str), Vec<&EpisodeRecord>> = BTreeMap::new();
+    for r in records {
+        groups
+            .entry((r.object.clone(), r.robot.clone(), r.engine.name()))
+            .or_default()
+            .push(r);
+    }
+    let engines: std::collections::BTreeSet<&str> =
+        records.iter().map(|r| r.engine.name()).collect();
+    groups
+        .into_iter()
+        .map(|((object, robot, _), rs)| {
+            let ious: Vec<f64> = rs.iter().filter_map(|r| r.seg_iou).collect();
+            let mut failures = BTreeMap::new();
+            for r in &rs {
+                if let Some(f) = r.failure {
+                    *failures.entry(f.as_str().to_string()).or_insert(0) += 1;
+                }
+            }
+            let successes = rs.iter().filter(|r| r.success).count();
+            ObjectSummary {
+                part: rs[0].part.clone(),
+                episodes: rs.len(),
+                successes,
+                success_interval: wilson_interval(successes, rs.len()),
+                seg_accuracy: seg_accuracy(&ious),
+                sim_faults: count_sim_faults(rs.iter().copied()),
+                mean_seg_iou: mean(&ious),
+                failures,
+                object,
+                robot,
+                engine: rs[0].engine,
+                show_engine: engines.len() > 1,
+            }
+        })
+        .collect()
+}
+
+fn seg_accuracy(ious: &[f64]) -> Option<f64> {
+    (!ious.is_empty())
+        .then(|| ious.iter().filter(|v| **v >= ACCURATE_IOU).count() as f64 / ious.len() as f64)
+}
+
+/// `[thresholds]`: what `partgrasp compare` holds a candidate run of this scenario to, besides
+/// significance: a success rate of at least `min_success`, and no object × robot dropping more than
+/// `max_drop` (both fractions, 0–1).
+#[derive(Debug, Clone, Copy, Default, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioThresholds {
+    pub min_success: Option<f64>,
+    pub max_drop: Option<f64>,
+}
+
+/// A robot a scenario asks for that is not simulated yet.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct UnavailableRobot {
+    pub robot: String,
+    pub reason: String,
+}
+
+/// `report.json`: the run's summary, per object × robot and overall.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Report {
+    pub scenario: String,
+    pub episodes: usize,
+    pub successes: usize,
+    pub success_rate: f64,
+    pub success_interval: (f64, f64),
+    pub sim_faults: usize,
+    pub mean_seg_iou: Option<f64>,
+    pub seg_accuracy: Option<f64>,
+    /// The overall numbers as the paper states them.
+    pub headline: String,
+    pub objects: Vec<ObjectSummary>,
+    /// The overall numbers per robot (reports from before it: none).
+    #[serde(default)]
+    pub robots: Vec<RobotSummary>,
+    /// The scenario's `[thresholds]`, which `compare` applies to this run as a candidate.
+    #[serde(default)]
+    pub thresholds: ScenarioThresholds,
+    /// Robots the scenario named that could not run yet (from the run's manifest).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub unavailable_robots: Vec<UnavailableRobot>,
+    /// Cross-engine agreement, when the run holds every episode on two engines (`--engine both`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub agreement: Option<agreement::Agreement>,
+    /// Per-stage times, and the run's wall clock when the run itself wrote the report.
+    #[serde(default)]
+    pub timings: timings::Timings,
+}
+
+impl Report {
+    pub fn new(records: &[EpisodeRecord]) -> Self {
+        let n = records.len();
+        let ok = records.iter().filter(|r| r.success).count();
+        let ious: Vec<f64> = records.iter().filter_map(|r| r.seg_iou).collect();
+        let accuracy = seg_accuracy(&ious);
+        let rate = ok as f64 / n.max(1) as f64;
+        Report {
+            scenario: records.first().map_or(String::new(), |r| r.scenario.clone()),
+            episodes: n,
+            successes: ok,
+            success_rate: rate,
+            success_interval: wilson_interval(ok, n),
+            sim_faults: count_sim_faults(records),
+            mean_seg_iou: mean(&ious),
+            seg_accuracy: accuracy,
+            headline: format!(
+                "part segmentation accuracy {} (paper: {:.1} %), grasp success {:.1} % (paper: {:.1} %)",
+                accuracy.map_or("-".to_string(), |a| format!("{:.1} %", 100.0 * a)),
+                100.0 * PAPER_SEGMENTATION_ACCURACY,
+                100.0 * rate,
+                100.0 * PAPER_GRASP_SUCCESS
+            ),
+            objects: summarize(records),
+            robots: summarize_robots(records),
+            thresholds: Default::default(),
+            unavailable_robots: Vec::new(),
+            agreement: agreement::agreement(records),
+            timings: timings::Timings::new(records),
+        }
+    }
+
+    /// The same report, with the wall clock of the run that produced `records`.
+    pub fn with_clock(mut self, clock: Option<timings::RunClock>) -> Self {
+        self.timings.run = clock;
+        self
+    }
+
+    /// The same report, noting robots that did not run.
+    pub fn with_unavailable(mut self, robots: Vec<UnavailableRobot>) -> Self {
+        self.unavailable_robots = robots;
+        self
+    }
+
+    /// "Not run: robot (reason)" lines, one per unavailable robot.
+    pub fn not_run_lines(&self) -> Vec<String> {
+        self.unavailable_robots
+            .iter()
+            .map(|u| format!("Not run: robot {} ({})", u.robot, u.reason))
+            .collect()
+    }
+
+    /// The same report, holding the scenario's thresholds.
+    pub fn with_thresholds(mut self, thresholds: ScenarioThresholds) -> Self {
+        self.thresholds = thresholds;
+        self
+    }
+
+    /// The per-object table as plain text, with the overall line.
+    pub fn table(&self) -> String {
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "{:<16} {:<10} {:<23} {:>8} {:>9} {:>8} {:>10}  failures",
+            "object", "part", "robot", "episodes", "success", "seg IoU", "sim faults"
+        );
+        for r in &self.objects {
+            let _ = writeln!(
+                s,
+                "{:<16} {:<10} {:<23} {:>8} {:>8.1}% {:>8} {:>10}  {}",
+                r.object,
+                r.part,
+                r.robot_label(),
+                r.episodes,
+                100.0 * r.success_rate(),
+                r.mean_seg_iou
+                    .map_or("-".to_string(), |v| format!("{v:.3}")),
+                r.sim_faults,
+                r.failure_list(":", " ")
+            );
+        }
+        let _ = writeln!(
+            s,
+            "overall: {}/{} grasps succeeded ({:.1}%), mean seg IoU {}",
+            self.successes,
+            self.episodes,
+            100.0 * self.success_rate,
+            self.mean_seg_iou
+                .map_or("-".to_string(), |v| format!("{v:.3}"))
+        );
+        if self.robots.len() > 1 {
+            for r in &self.robots {
+                let _ = writeln!(s, "  {}", r.line());
+            }
+        }
+        for line in self.not_run_lines() {
+            let _ = writeln!(s, "{line}");
+        }
+        if let Some(a) = &self.agreement {
+            s.push_str(&a.table());
+        }
+        s
+    }
+
+    /// "k/n episodes succeeded (…, 95 % interval …); sim faults: m." for the Markdown and HTML pages.
+    pub fn outcome_line(&self) -> String {
+        format!(
+            "{}/{} episodes succeeded ({:.1} %, 95 % interval {:.1}–{:.1} %); sim faults: {}.",
+            self.successes,
+            self.episodes,
+            100.0 * self.success_rate,
+            100.0 * self.success_interval.0,
+            100.0 * self.success_interval.1,
+            self.sim_faults
+        )
+    }
+
+    /// The report as Markdown (a table per object × robot, then the headline).
+    pub fn markdown(&self) -> String {
+        let mut s = String::new();
+        let _ = writeln!(s, "# partgrasp report: {}\n", self.scenario);
+        let _ = writeln!(s, "**{}**\n", self.headline);
+        for line in self.not_run_lines() {
+            let _ = writeln!(s, "> {line}\n");
+        }
+        let _ = writeln!(s, "{}\n", self.outcome_line());
+        if self.robots.len() > 1 {
+            let _ = writeln!(
+                s,
+                "| robot | episodes | success | 95 % interval | seg IoU | seg acc@0.5 | sim faults |"
+            );
+            let _ = writeln!(s, "|---|---|---|---|---|---|---|");
+            for r in &self.robots {
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {} |",
+                    r.robot,
+                    r.episodes,
+                    r.cells().join(" | ")
+                );
+            }
+            let _ = writeln!(s);
+        }
+        let _ = writeln!(
+            s,
+            "| object | part | robot | episodes | success | 95 % interval | seg IoU | seg acc@0.5 | sim faults | failures |"
+        );
+        let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|");
+        for o in &self.objects {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {} | {} |",
+                o.object,
+                o.part,
+                o.robot_label(),
+                o.episodes,
+                o.cells().join(" | "),
+                o.failure_list(": ", ", ")
+            );
+        }
+        if let Some(a) = &self.agreement {
+            let _ = writeln!(s, "\n{}", a.markdown());
+        }
+        let _ = write!(s, "\n{}", self.timings.markdown());
+        s
+    }
+
+    /// Writes `report.json`, `report.md` and `report.html` (from `records`, the run's episodes) into
+    /// `dir`.
+    pub fn write(&self, dir: &Path, records: &[EpisodeRecord]) -> Result<()> {
+        let write = |name: &str, text: String| {
+            let path = dir.join(name);
+            std::fs::write(&path, text).map_err(|source| Error::Write { path, source })
+        };
+        write(
+            "report.json",
+            serde_json::to_string_pretty(self).unwrap_or_default(),
+        )?;
+        write("report.md", self.markdown())?;
+        write("report.html", html::page(self, records))
+    }
+
+    /// Reads a `report.json`.
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = crate::base::error::read_text(path)?;
+        serde_json::from_str(&text)
+            .map_err(|e| Error::invalid(path, "report", format!("a partgrasp report.json ({e})")))
+    }
+}
+
+/// Reads `episodes.jsonl`. A last line cut short (a run killed mid-write) is skipped; any other line
+/// that does not parse is an error naming its number.
+pub fn read_episodes(path: &Path) -> Result<Vec<EpisodeRecord>> {
+    parse_episodes(path, &crate::base::error::read_text(path)?)
+}
+
+/// As [`read_episodes`], for the text of `path` already read.
+pub fn parse_episodes(path: &Path, text: &str) -> Result<Vec<EpisodeRecord>> {
+    let lines: Vec<&str> = text.lines().collect();
+    let complete = text.ends_with('\n');
+    let mut records = Vec::new();
+    for (i, line) in lines.iter().enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        match serde_json::from_str::<EpisodeRecord>(line) {
+            Ok(r) => records.push(r),
+            Err(_) if i + 1 == lines.len() && !complete => {}
+            Err(e) => {
+                return Err(Error::invalid(
+                    path,
+                    format!("line {}", i + 1),
+                    format!("an episode record ({e})"),
+                ))
+            }
+        }
+    }
+    Ok(records)
+}

@@ -1,0 +1,131 @@
+//! Runs: a scenario file expanded into episodes ([`scenario`]), executed in parallel and appended to a
+//! run directory ([`dir`]) whose [`manifest`] pins the inputs; [`replay`] re-runs one episode of it.
+//!
+//! [`prepare`] turns what a user asked for ([`RunRequest`]) into a run ready to go — a fresh directory
+//! or a resumed one, the scenario with the options applied, the manifest written — and
+//! [`PreparedRun::execute`] runs it and writes the reports. The binary only parses and prints.
+
+pub mod dir;
+pub mod manifest;
+pub mod replay;
+pub mod scenario;
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use crate::base::error::Result;
+use crate::episode::EpisodeRecord;
+use crate::output::recording::RecordMode;
+use crate::output::report::timings::RunClock;
+use crate::output::report::Report;
+use dir::RunDir;
+use manifest::{Manifest, RunOptions};
+use scenario::Scenario;
+
+/// What a user asked for: a scenario with options, or a run directory to resume.
+#[derive(Debug, Clone)]
+pub enum RunRequest {
+    Fresh {
+        scenario: PathBuf,
+        /// The run directory (`--out`), else `<runs>/<scenario>/<timestamp>`.
+        out: Option<PathBuf>,
+        runs: PathBuf,
+        options: RunOptions,
+        /// `--record`, before [`RecordMode::resolve`] fills in the build's default.
+        record: Option<RecordMode>,
+    },
+    /// Continue an interrupted run: its manifest gives the scenario and the options.
+    Resume { dir: PathBuf },
+}
+
+/// A run ready to execute.
+pub struct PreparedRun {
+    pub scenario: Scenario,
+    pub dir: RunDir,
+    pub options: RunOptions,
+    /// Episodes finished before this invocation (a resumed run's).
+    pub finished_before: usize,
+    resumed: bool,
+}
+
+/// A finished run: its records in scenario order and the report written beside them.
+pub struct FinishedRun {
+    pub records: Vec<EpisodeRecord>,
+    pub report: Report,
+    pub dir: RunDir,
+}
+
+/// Opens or creates the run directory, loads the scenario with the options applied, and writes a
+/// fresh run's manifest (`threads` is recorded in it).
+pub fn prepare(request: RunRequest, threads: usize) -> Result<PreparedRun> {
+    match request {
+        RunRequest::Resume { dir } => {
+            let manifest = Manifest::read(&dir)?;
+            let mut scenario = manifest.scenario(&dir)?;
+            let dir = RunDir::open(&dir);
+            scenario.record =
+                dir.record_target(RecordMode::resolve(Some(manifest.options.record))?);
+            Ok(PreparedRun {
+                scenario,
+                finished_before: dir.finished_count(),
+                dir,
+                options: manifest.options,
+                resumed: true,
+            })
+        }
+        RunRequest::Fresh {
+            scenario,
+            out,
+            runs,
+            mut options,
+            record,
+        } => {
+            let mut scenario = Scenario::load(&scenario)?;
+            options.apply(&mut scenario)?;
+            options.record = RecordMode::resolve(record)?;
+            let dir =
+                RunDir::create(out.unwrap_or_else(|| RunDir::default_path(&runs, &scenario.name)))?;
+            scenario.record = dir.record_target(options.record);
+            Manifest::new(&scenario, options.clone(), threads)?.write(&dir.path)?;
+            Ok(PreparedRun {
+                scenario,
+                dir,
+                options,
+                finished_before: 0,
+                resumed: false,
+            })
+        }
+    }
+}
+
+impl PreparedRun {
+    /// Runs every episode not yet finished (calling `on_done` after each), then writes report.json,
+    /// report.md and report.html.
+    pub fn execute(mut self, on_done: impl Fn(&EpisodeRecord) + Sync) -> Result<FinishedRun> {
+        if self.options.captures {
+            self.scenario.resources.capture_dir = Some(self.dir.path.join("captures"));
+        }
+        let started = Instant::now();
+        let episodes = self.dir.episodes();
+        let records = if self.resumed {
+            self.scenario.resume(&episodes, on_done)?
+        } else {
+            self.scenario.run(&episodes, on_done)?
+        };
+        let clock = RunClock {
+            wall_s: started.elapsed().as_secs_f64(),
+            threads: rayon::current_num_threads(),
+            episodes: records.len().saturating_sub(self.finished_before),
+        };
+        let report = Report::new(&records)
+            .with_thresholds(self.scenario.thresholds)
+            .with_unavailable(self.scenario.unavailable_robots.clone())
+            .with_clock(Some(clock));
+        report.write(&self.dir.path, &records)?;
+        Ok(FinishedRun {
+            records,
+            report,
+            dir: self.dir,
+        })
+    }
+}

@@ -1,0 +1,336 @@
+//! A segmenter behind HTTP: the client side of partgrasp's segmenter protocol (`docs/segmenter-protocol.md`,
+//! `docs/segmenter-openapi.yaml`), so the official UniPart, Find3D or any model can run in the grasp loop
+//! from its own process, language and machine.
+//!
+//! `POST {url}/v1/segment` with `{"points": [[x, y, z], …], "prompts": ["…"]}` (metres, world frame, z up)
+//! answers `{"scores": [[s, …]]}`: one score in [0, 1] per point per prompt. The client sends one prompt
+//! per episode, retries what can pass (connection refused, timeouts, HTTP 5xx) with a doubling back-off,
+//! and classifies what went wrong ([`RemoteFault`]) so a broken server is a `segmenter_fault`, not a
+//! grasp failure.
+
+use std::time::Duration;
+
+use serde::{Deserialize, Serialize};
+
+use super::{PartMask, PartSegmenter, Prompt};
+pub use crate::base::error::RemoteFault;
+use crate::base::error::{Error, Result};
+use crate::model::observation::PointCloud;
+
+/// `[settings.remote_segmenter]` of a scenario (used when `segmenter = "remote"`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RemoteSettings {
+    /// Base URL of the server, e.g. `http://127.0.0.1:8765` (plain HTTP).
+    pub url: String,
+    /// Per request, connect to last byte (s).
+    pub timeout_s: f64,
+    /// Extra attempts after a failure that can pass (refused, timeout, 5xx).
+    pub retries: u32,
+    /// First back-off between attempts (s); doubles each retry.
+    pub backoff_s: f64,
+    /// A point is in the mask when its score exceeds this.
+    pub threshold: f64,
+}
+
+impl Default for RemoteSettings {
+    fn default() -> Self {
+        RemoteSettings {
+            url: "http://127.0.0.1:8765".into(),
+            timeout_s: 30.0,
+            retries: 2,
+            backoff_s: 0.2,
+            threshold: 0.5,
+        }
+    }
+}
+
+impl RemoteSettings {
+    pub fn validate(&self) -> std::result::Result<(), (&'static str, String)> {
+        if !(self.url.starts_with("http://")) {
+            return Err(("url", format!("an http:// URL, not {:?}", self.url)));
+        }
+        if !(self.timeout_s.is_finite() && self.timeout_s > 0.0) {
+            return Err(("timeout_s", "a positive number of seconds".into()));
+        }
+        if !(self.backoff_s.is_finite() && self.backoff_s >= 0.0) {
+            return Err(("backoff_s", "a number of seconds ≥ 0".into()));
+        }
+        if !(0.0..1.0).contains(&self.threshold) {
+            return Err(("threshold", "a number in [0, 1)".into()));
+        }
+        Ok(())
+    }
+}
+
+impl RemoteFault {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            RemoteFault::ConnectionRefused => "connection_refused",
+            RemoteFault::Timeout => "timeout",
+            RemoteFault::Transport => "transport",
+            RemoteFault::HttpStatus => "http_status",
+            RemoteFault::MalformedResponse => "malformed_response",
+            RemoteFault::WrongPointCount => "wrong_point_count",
+            RemoteFault::InvalidScores => "invalid_scores",
+        }
+    }
+    /// Worth another attempt: the server may come up, catch up or recover.
+    fn transient(&self, status: Option<u16>) -> bool {
+        match self {
+            RemoteFault::ConnectionRefused | RemoteFault::Timeout | RemoteFault::Transport => true,
+            RemoteFault::HttpStatus => status.is_some_and(|s| s >= 500),
+            _ => false,
+        }
+    }
+}
+
+#[derive(Serialize)]
+struct SegmentRequest<'a> {
+    points: Vec<[f32; 3]>,
+    prompts: &'a [&'a str],
+}
+
+#[derive(Deserialize)]
+struct SegmentResponse {
+    scores: Vec<Vec<f64>>,
+}
+
+/// The HTTP client backend.
+pub struct RemoteSegmenter {
+    settings: RemoteSettings,
+    agent: ureq::Agent,
+}
+
+impl RemoteSegmenter {
+    pub fn new(settings: RemoteSettings) -> Self {
+        let agent = ureq::Agent::config_builder()
+            .timeout_global(Some(Duration::from_secs_f64(settings.timeout_s)))
+            .http_status_as_error(false)
+            .build()
+            .into();
+        RemoteSegmenter { settings, agent }
+    }
+
+    pub fn settings(&self) -> &RemoteSettings {
+        &self.settings
+    }
+
+    fn fault(&self, kind: RemoteFault, message: impl Into<String>) -> Error {
+        Error::RemoteSegmenter {
+            url: self.settings.url.clone(),
+            fault: kind,
+            message: message.into(),
+        }
+    }
+
+    /// One attempt: scores per prompt, or the fault and (for HTTP errors) the status.
+    fn attempt(
+        &self,
+        body: &[u8],
+        n: usize,
+        prompts: usize,
+    ) -> std::result::Result<Vec<Vec<f64>>, (RemoteFault, Option<u16>, String)> {
+        let url = format!("{}/v1/segment", self.settings.url.trim_end_matches('/'));
+        let mut resp = self
+            .agent
+            .post(&url)
+            .header("content-type", "application/json")
+            .send(body)
+            .map_err(|e| {
+                let kind = match &e {
+                    ureq::Error::Timeout(_) => RemoteFault::Timeout,
+                    ureq::Error::Io(io) if io.kind() == std::io::ErrorKind::ConnectionRefused => {
+                        RemoteFault::ConnectionRefused
+                    }
+                    ureq::Error::Io(io) if io.kind() == std::io::ErrorKind::TimedOut => {
+                        RemoteFault::Timeout
+                    }
+                    _ => RemoteFault::Transport,
+                };
+                (kind, None, e.to_string())
+            })?;
+        let status = resp.status().as_u16();
+        let text = resp
+            .body_mut()
+            .with_config()
+            .limit(1 << 30)
+            .read_to_string()
+            .map_err(|e| match e {
+                ureq::Error::Timeout(_) => (RemoteFault::Timeout, None, e.to_string()),
+                _ => (
+                    RemoteFault::Transport,
+                    None,
+                    format!("reading the body: {e}"),
+                ),
+            })?;
+        if !(200..300).contains(&status) {
+            let short: String = text.chars().take(300).collect();
+            return Err((
+                RemoteFault::HttpStatus,
+                Some(status),
+                format!("HTTP {status}: {short}"),
+            ));
+        }
+        let parsed: SegmentResponse = serde_json::from_str(&text).map_err(|e| {
+            (
+                RemoteFault::MalformedResponse,
+                None,
+                format!("expected {{\"scores\": [[…]]}}: {e}"),
+            )
+        })?;
+        if parsed.scores.len() != prompts {
+            return Err((
+                RemoteFault::WrongPointCount,
+                None,
+                format!(
+                    "{} score lists for {prompts} prompt(s)",
+                    parsed.scores.len()
+                ),
+            ));
+        }
+        for s in &parsed.scores {
+            if s.len() != n {
+                return Err((
+                    RemoteFault::WrongPointCount,
+                    None,
+                    format!("{} scores for {n} points", s.len()),
+                ));
+            }
+            if let Some((i, v)) = s
+                .iter()
+                .enumerate()
+                .find(|(_, v)| !(v.is_finite() && (0.0..=1.0).contains(*v)))
+            {
+                return Err((
+                    RemoteFault::InvalidScores,
+                    None,
+                    format!("score {v} at point {i} (expected a number in [0, 1])"),
+                ));
+            }
+        }
+        Ok(parsed.scores)
+    }
+
+    /// Scores in [0, 1] per point for each prompt, retrying transient faults.
+    pub fn scores(&self, cloud: &PointCloud, prompts: &[&str]) -> Result<Vec<Vec<f64>>> {
+        let req = SegmentRequest {
+            points: cloud
+                .points
+                .iter()
+                .map(|p| [p.x as f32, p.y as f32, p.z as f32])
+                .collect(),
+            prompts,
+        };
+        let body = serde_json::to_vec(&req).map_err(|e| {
+            self.fault(RemoteFault::Transport, format!("encoding the request: {e}"))
+        })?;
+        let mut wait = self.settings.backoff_s;
+        let mut tries = 0;
+        loop {
+            tries += 1;
+            match self.attempt(&body, cloud.len(), prompts.len()) {
+                Ok(s) => return Ok(s),
+                Err((kind, status, msg)) => {
+                    if tries > self.settings.retries as usize || !kind.transient(status) {
+                        return Err(self.fault(kind, format!("{msg} (after {tries} attempt(s))")));
+                    }
+                }
+            }
+            std::thread::sleep(Duration::from_secs_f64(wait));
+            wait *= 2.0;
+        }
+    }
+}
+
+impl PartSegmenter for RemoteSegmenter {
+    fn name(&self) -> &str {
+        "remote"
+    }
+
+    fn segment(&self, cloud: &PointCloud, prompt: &Prompt) -> Result<PartMask> {
+        let scores = self.scores(cloud, &[prompt.text.as_str()])?;
+        Ok(PartMask {
+            mask: scores[0]
+                .iter()
+                .map(|&s| s > self.settings.threshold)
+                .collect(),
+        })
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ServeRequest {
+    points: Vec<[f32; 3]>,
+    #[serde(default)]
+    normals: Option<Vec<[f32; 3]>>,
+    prompts: Vec<String>,
+}
+
+/// The server side of the protocol for one request (`partgrasp serve-segmenter`): `(status, JSON body)`.
+/// Kept apart from the HTTP library so it is tested without sockets.
+pub fn serve_one(
+    seg: &super::unipart::NativeSegmenter,
+    method: &str,
+    path: &str,
+    body: &mut dyn std::io::Read,
+) -> (u16, String) {
+    let err = |status: u16, m: String| (status, serde_json::json!({ "error": m }).to_string());
+    match (method, path) {
+        ("GET", "/v1/health") => (
+            200,
+            serde_json::json!({ "status": "ok", "model": seg.dir().display().to_string() })
+                .to_string(),
+        ),
+        ("POST", "/v1/segment") => {
+            let mut text = String::new();
+            if let Err(e) = body.read_to_string(&mut text) {
+                return err(400, format!("cannot read the body: {e}"));
+            }
+            let req: ServeRequest = match serde_json::from_str(&text) {
+                Ok(r) => r,
+                Err(e) => {
+                    return err(
+                        400,
+                        format!(
+                            "expected {{\"points\": [[x, y, z], …], \"prompts\": [\"…\"]}}: {e}"
+                        ),
+                    )
+                }
+            };
+            if req
+                .normals
+                .as_ref()
+                .is_some_and(|n| n.len() != req.points.len())
+            {
+                return err(400, "`normals` must have one entry per point".into());
+            }
+            if req.prompts.is_empty() {
+                return err(400, "`prompts` is empty".into());
+            }
+            if let Some(i) = req
+                .points
+                .iter()
+                .position(|p| p.iter().any(|v| !v.is_finite()))
+            {
+                return err(400, format!("point {i} is not finite"));
+            }
+            let mut scores = Vec::with_capacity(req.prompts.len());
+            for p in &req.prompts {
+                if let Err(e) = super::Prompt::parse(p) {
+                    return err(422, e.to_string());
+                }
+                match seg.scores(&req.points, p) {
+                    Ok(s) => scores.push(s),
+                    Err(e) => return err(500, e.to_string()),
+                }
+            }
+            (200, serde_json::json!({ "scores": scores }).to_string())
+        }
+        _ => err(
+            404,
+            format!("no route {method} {path} (POST /v1/segment, GET /v1/health)"),
+        ),
+    }
+}

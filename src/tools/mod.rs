@@ -1,0 +1,11 @@
+//! Everything beside the grasp loop: the physics and sensor validation benches, the object library
+//! and its preview, looking inside an episode (MJCF, renders), the segmenter server, and the native
+//! segmenter's data engine, training and evaluation.
+
+pub mod inspect;
+pub mod objects;
+pub mod preview;
+pub mod serve;
+pub mod unipart;
+pub mod validate_physics;
+pub mod validate_sensor;
