@@ -115,6 +115,29 @@ struct RobotStatus {
     reason: Option<String>,
 }
 
+/// Whether a robot folder is run: its `robot.toml`'s `status`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Availability {
+    /// Run (also when `status` is absent).
+    Available,
+    /// Run only by scenarios that set `experimental_robots = true`; reported as unavailable otherwise.
+    Experimental,
+    /// Not run; reported with its `reason`.
+    Planned,
+}
+
+impl Availability {
+    /// `status` as written (None when the key is absent); None for anything else.
+    pub fn parse(status: Option<&str>) -> Option<Self> {
+        match status {
+            None | Some("available") => Some(Availability::Available),
+            Some("experimental") => Some(Availability::Experimental),
+            Some("planned") => Some(Availability::Planned),
+            Some(_) => None,
+        }
+    }
+}
+
 /// What the scenario file must hold before anything is loaded from it.
 fn check_file(path: &Path, file: &ScenarioFile) -> Result<()> {
     if file.robots.is_empty() {
@@ -224,10 +247,20 @@ fn load_rigs(
             ));
         }
         let status: RobotStatus = crate::base::error::read_toml(&robot_toml)?;
-        match status.status.as_deref() {
-            None | Some("available") => {}
-            Some("experimental") if file.experimental_robots => {}
-            Some("planned" | "experimental") => {
+        let availability = Availability::parse(status.status.as_deref()).ok_or_else(|| {
+            Error::invalid(
+                &robot_toml,
+                "status",
+                format!(
+                    "`available`, `experimental` or `planned`, not `{}`",
+                    status.status.as_deref().unwrap_or_default()
+                ),
+            )
+        })?;
+        match availability {
+            Availability::Available => {}
+            Availability::Experimental if file.experimental_robots => {}
+            Availability::Planned | Availability::Experimental => {
                 unavailable_robots.push(UnavailableRobot {
                     robot: name.clone(),
                     reason: status
@@ -235,13 +268,6 @@ fn load_rigs(
                         .unwrap_or_else(|| "not available yet".to_string()),
                 });
                 continue;
-            }
-            Some(other) => {
-                return Err(Error::invalid(
-                    &robot_toml,
-                    "status",
-                    format!("`available`, `experimental` or `planned`, not `{other}`"),
-                ))
             }
         }
         rigs.insert(
