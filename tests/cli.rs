@@ -459,3 +459,28 @@ fn an_unwritable_capture_directory_stops_the_run_and_is_never_scored_sim_fault()
     );
     assert!(!out.join("report.json").exists());
 }
+
+/// Regression: `--only` matching no episode exited 0 with "0/0 … 0.0 %".
+#[test]
+fn only_matching_no_episode_is_an_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let output = partgrasp()
+        .args([
+            "run",
+            "scenarios/smoke.toml",
+            "--quiet",
+            "--only",
+            "no-such-episode",
+            "--out",
+        ])
+        .arg(dir.path().join("run"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("--only") && stderr.contains("no-such-episode"),
+        "{stderr}"
+    );
+    assert!(!dir.path().join("run").join("episodes.jsonl").exists());
+}

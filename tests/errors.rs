@@ -391,3 +391,51 @@ fn a_still_observation_of_an_unknown_object_names_the_known_ones() {
         "{e}"
     );
 }
+
+/// Regression: `name = "../../x"` wrote the run outside `--runs`, and `name = ""` into `runs/<ts>`:
+/// the name is a folder's, so it is refused unless it is one plain path component.
+#[test]
+fn scenario_names_that_are_not_one_plain_folder_name_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    assets(dir.path());
+    for bad in ["../../x", "", "a/b", ".hidden", "with space"] {
+        let (msg, err) = scenario_error(
+            dir.path(),
+            &GOOD_SCENARIO.replace("name = \"t\"", &format!("name = {bad:?}")),
+        );
+        assert!(
+            matches!(&err, Error::InvalidField { field, .. } if field == "name"),
+            "{bad:?}: {err:?}"
+        );
+        assert!(msg.contains("t.toml"), "{msg}");
+    }
+}
+
+/// Regression: a scenario listing an object × part, a robot or a prompt form twice ran those episodes
+/// twice under the same ids and counted them once.
+#[test]
+fn scenario_entries_listed_twice_are_refused_naming_the_second() {
+    let dir = tempfile::tempdir().unwrap();
+    assets(dir.path());
+    let twice_object = format!("{GOOD_SCENARIO}[[objects]]\nname = \"mug\"\npart = \"handle\"\n");
+    let twice_robot = GOOD_SCENARIO.replace(
+        "robots = [\"franka_panda\"]",
+        "robots = [\"franka_panda\", \"franka_panda\"]",
+    );
+    let twice_form = GOOD_SCENARIO.replace(
+        "placements = 1",
+        "placements = 1\nprompt_forms = [\"{part}\", \"{part}\"]",
+    );
+    for (text, field) in [
+        (twice_object, "objects[1]"),
+        (twice_robot, "robots[1]"),
+        (twice_form, "prompt_forms[1]"),
+    ] {
+        let (msg, err) = scenario_error(dir.path(), &text);
+        assert!(
+            matches!(&err, Error::InvalidField { field: f, .. } if f == field),
+            "{field}: {err:?}"
+        );
+        assert!(msg.contains("listed twice"), "{msg}");
+    }
+}

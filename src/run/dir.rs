@@ -11,6 +11,9 @@ use crate::output::recording::{RecordMode, RecordTarget};
 use crate::output::report::{self, Report};
 use crate::run::manifest::Manifest;
 
+/// Runs of one scenario that may start in the same second before [`RunDir::create_unique`] gives up.
+const MAX_SAME_SECOND: usize = 1000;
+
 #[derive(Debug, Clone)]
 pub struct RunDir {
     pub path: PathBuf,
@@ -41,9 +44,31 @@ impl RunDir {
         }
     }
 
-    /// `<scenario runs folder>/<UTC timestamp>`: where a run goes without `--out`.
-    pub fn default_path(runs: &Path, scenario: &str) -> PathBuf {
-        runs.join(scenario).join(timestamp())
+    /// A new run's directory without `--out`: `<runs>/<scenario>/<UTC timestamp>`, and when another
+    /// run took that name in the same second, `<timestamp>-2`, `-3`, …. Each is created with one
+    /// `create_dir`, which fails if the directory exists, so two runs never share a directory.
+    pub fn create_unique(runs: &Path, scenario: &str) -> Result<Self> {
+        let parent = runs.join(scenario);
+        std::fs::create_dir_all(&parent).map_err(|source| Error::Write {
+            path: parent.clone(),
+            source,
+        })?;
+        let stamp = timestamp();
+        for k in 1..=MAX_SAME_SECOND {
+            let path = match k {
+                1 => parent.join(&stamp),
+                _ => parent.join(format!("{stamp}-{k}")),
+            };
+            match std::fs::create_dir(&path) {
+                Ok(()) => return Ok(RunDir { path }),
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+                Err(source) => return Err(Error::Write { path, source }),
+            }
+        }
+        Err(Error::RunDir {
+            path: parent,
+            message: format!("{MAX_SAME_SECOND} runs already started in second {stamp}"),
+        })
     }
 
     pub fn episodes(&self) -> PathBuf {
@@ -138,6 +163,22 @@ mod tests {
         assert_eq!(civil_timestamp(951_827_696), "20000229-123456");
         // 2026-12-18 16:32:27 UTC.
         assert_eq!(civil_timestamp(1_797_611_547), "20261218-163227");
+    }
+
+    /// Regression: two runs started in the same second shared one directory (their manifests
+    /// interleaved, or the loser's was kept and its replay failed).
+    #[test]
+    fn runs_started_in_the_same_second_get_their_own_directories() {
+        let runs = tempfile::tempdir().unwrap();
+        let dirs: Vec<PathBuf> = (0..3)
+            .map(|_| RunDir::create_unique(runs.path(), "s").unwrap().path)
+            .collect();
+        assert_ne!(dirs[0], dirs[1]);
+        assert_ne!(dirs[1], dirs[2]);
+        assert_ne!(dirs[0], dirs[2]);
+        assert!(dirs
+            .iter()
+            .all(|d| d.is_dir() && d.starts_with(runs.path().join("s"))));
     }
 
     #[test]

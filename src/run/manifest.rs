@@ -64,6 +64,13 @@ impl RunOptions {
         }
         if let Some(filter) = &self.only {
             scenario.retain_matching(filter);
+            if scenario.specs.is_empty() {
+                return Err(Error::invalid(
+                    &scenario.path,
+                    "--only",
+                    format!("text in an episode id; no episode's id contains {filter:?}"),
+                ));
+            }
         }
         scenario.ensure_engines()
     }

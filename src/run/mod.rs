@@ -83,8 +83,10 @@ pub fn prepare(request: RunRequest, threads: usize) -> Result<PreparedRun> {
             let mut scenario = Scenario::load(&scenario)?;
             options.apply(&mut scenario)?;
             options.record = RecordMode::resolve(record)?;
-            let dir =
-                RunDir::create(out.unwrap_or_else(|| RunDir::default_path(&runs, &scenario.name)))?;
+            let dir = match out {
+                Some(out) => RunDir::create(out)?,
+                None => RunDir::create_unique(&runs, &scenario.name)?,
+            };
             scenario.record = dir.record_target(options.record);
             Manifest::new(&scenario, options.clone(), threads)?.write(&dir.path)?;
             Ok(PreparedRun {

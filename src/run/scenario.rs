@@ -140,6 +140,24 @@ impl Availability {
 
 /// What the scenario file must hold before anything is loaded from it.
 fn check_file(path: &Path, file: &ScenarioFile) -> Result<()> {
+    // The name is the run's folder under `--runs`: `../x` would write outside it, `` into it.
+    let safe = |c: char| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.');
+    if file.name.is_empty()
+        || file.name.len() > 64
+        || file.name.starts_with('.')
+        || !file.name.chars().all(safe)
+    {
+        return Err(Error::invalid(
+            path,
+            "name",
+            format!(
+                "1-64 characters of A-Z a-z 0-9 _ - . not starting with `.` (it names the run's \
+                 folder), not {:?}",
+                file.name
+            ),
+        ));
+    }
+    check_distinct(path, file)?;
     if file.robots.is_empty() {
         return Err(Error::invalid(
             path,
@@ -180,6 +198,35 @@ fn check_file(path: &Path, file: &ScenarioFile) -> Result<()> {
         .sensor
         .validate()
         .map_err(|(field, expected)| Error::invalid(path, field, expected))?;
+    Ok(())
+}
+
+/// Each object × part, robot and prompt form at most once: a repeat would run its episodes twice under
+/// the same ids and count them once.
+fn check_distinct(path: &Path, file: &ScenarioFile) -> Result<()> {
+    let twice = |field: String, what: String| {
+        Err(Error::invalid(
+            path,
+            field,
+            format!("each entry once; {what} is listed twice"),
+        ))
+    };
+    let mut objects = std::collections::BTreeSet::new();
+    for (i, o) in file.objects.iter().enumerate() {
+        if !objects.insert((&o.name, &o.part)) {
+            return twice(format!("objects[{i}]"), format!("{} / {}", o.name, o.part));
+        }
+    }
+    for (i, r) in file.robots.iter().enumerate() {
+        if file.robots[..i].contains(r) {
+            return twice(format!("robots[{i}]"), format!("`{r}`"));
+        }
+    }
+    for (i, f) in file.prompt_forms.iter().enumerate() {
+        if file.prompt_forms[..i].contains(f) {
+            return twice(format!("prompt_forms[{i}]"), format!("{:?}", f.label()));
+        }
+    }
     Ok(())
 }
 
