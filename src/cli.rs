@@ -77,6 +77,12 @@ pub enum Command {
         /// Address to listen on.
         #[arg(long, default_value = "127.0.0.1:8765")]
         listen: String,
+        /// Largest request body (MiB); a larger one is answered 413 unread.
+        #[arg(long, default_value_t = 64)]
+        max_body_mb: u64,
+        /// Most points in one request; more is answered 413.
+        #[arg(long, default_value_t = 100_000)]
+        max_points: usize,
     },
     /// The object library: list, show (PNG colored by part), generate from the category generators.
     Objects {

@@ -26,7 +26,18 @@ fn main() -> Result<()> {
         Command::Run(args) => run(*args),
         Command::Objects { command } => objects(command),
         Command::Segmenter { command } => segmenter(command),
-        Command::ServeSegmenter { model, listen } => Ok(tools::serve::serve(&model, &listen)?),
+        Command::ServeSegmenter {
+            model,
+            listen,
+            max_body_mb,
+            max_points,
+        } => {
+            let limits = partgrasp::stage::segment::remote::ServeLimits {
+                max_body_bytes: max_body_mb.saturating_mul(1 << 20),
+                max_points,
+            };
+            Ok(tools::serve::serve(&model, &listen, &limits)?)
+        }
         Command::ValidateSensor { seed, json } => validate_sensor(seed, json),
         Command::Report { run } => report_run(&run),
         Command::Replay {

@@ -345,3 +345,23 @@ fn minilm_embeds_like_the_stored_prompts_and_ranks_paraphrases_first() {
         assert!(err < 1e-4, "{prompt:?} differs by {err}");
     }
 }
+
+#[test]
+fn a_body_or_a_cloud_over_the_limits_is_answered_413_unsegmented() {
+    use partgrasp::stage::segment::remote::{serve_one_limited, ServeLimits};
+    let seg = shipped();
+    let limits = ServeLimits {
+        max_body_bytes: 200,
+        max_points: 2,
+    };
+    let three = r#"{"points": [[0.5, 0.0, 0.8], [0.51, 0.0, 0.8], [0.5, 0.01, 0.82]], "prompts": ["handle"]}"#;
+    let (status, text) =
+        serve_one_limited(&seg, "POST", "/v1/segment", &mut three.as_bytes(), &limits);
+    assert_eq!(status, 413, "{text}");
+    assert!(text.contains("3 points, more than 2"), "{text}");
+    let big = format!(r#"{{"points": [], "prompts": ["{}"]}}"#, "a".repeat(300));
+    let (status, text) =
+        serve_one_limited(&seg, "POST", "/v1/segment", &mut big.as_bytes(), &limits);
+    assert_eq!(status, 413, "{text}");
+    assert!(text.contains("over 200 bytes"), "{text}");
+}

@@ -5,11 +5,16 @@
 use std::path::Path;
 
 use crate::base::error::{Error, Result};
-use crate::stage::segment::remote::serve_one;
+use crate::stage::segment::remote::{serve_one_limited, ServeLimits};
 use crate::stage::segment::unipart::NativeSegmenter;
 
-/// Serves `model` on `listen` (host:port), one request at a time, until the process ends.
-pub fn serve(model: &Path, listen: &str) -> Result<()> {
+/// Serves `model` on `listen` (host:port), one request at a time, until the process ends; a body or a
+/// cloud over `limits` is answered 413.
+///
+/// Known limit (issue 36): tiny_http discards the unread rest of a body by allocating a buffer of its
+/// announced size when the request is dropped (`EqualReader::drop`), so a `Content-Length` of 10¹²
+/// still aborts the process whatever the handler answers. Closing that needs another HTTP server.
+pub fn serve(model: &Path, listen: &str, limits: &ServeLimits) -> Result<()> {
     let seg = NativeSegmenter::load(model)?;
     let server = tiny_http::Server::http(listen).map_err(|e| Error::Segmenter {
         segmenter: "serve-segmenter".into(),
@@ -27,7 +32,7 @@ pub fn serve(model: &Path, listen: &str) -> Result<()> {
             request.method().as_str().to_string(),
             request.url().to_string(),
         );
-        let (status, body) = serve_one(&seg, &method, &url, request.as_reader());
+        let (status, body) = serve_one_limited(&seg, &method, &url, request.as_reader(), limits);
         let response = tiny_http::Response::from_string(body)
             .with_status_code(status)
             .with_header(json.clone());

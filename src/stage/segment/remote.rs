@@ -268,14 +268,51 @@ struct ServeRequest {
     prompts: Vec<String>,
 }
 
-/// The server side of the protocol for one request (`partgrasp serve-segmenter`): `(status, JSON body)`.
-/// Kept apart from the HTTP library so it is tested without sockets.
+/// What one request may ask of `serve-segmenter`; beyond either it is answered 413 without being
+/// segmented. The defaults are far above what partgrasp sends (1 000–6 000 points of ~35 bytes of JSON
+/// each, docs/segmenter-protocol.md) and far below what exhausts a machine: a body's bytes are read
+/// into memory, and the model's time and memory grow with the points.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ServeLimits {
+    pub max_body_bytes: u64,
+    pub max_points: usize,
+}
+
+impl Default for ServeLimits {
+    fn default() -> Self {
+        ServeLimits {
+            max_body_bytes: 64 << 20,
+            max_points: 100_000,
+        }
+    }
+}
+
+/// [`serve_one_limited`] with the default [`ServeLimits`].
 pub fn serve_one(
     seg: &super::unipart::NativeSegmenter,
     method: &str,
     path: &str,
     body: &mut dyn std::io::Read,
 ) -> (u16, String) {
+    serve_one_limited(seg, method, path, body, &ServeLimits::default())
+}
+
+/// A 413 answer: the body or the cloud is over the limits.
+fn too_large(what: String) -> (u16, String) {
+    (413, serde_json::json!({ "error": what }).to_string())
+}
+
+/// The server side of the protocol for one request (`partgrasp serve-segmenter`): `(status, JSON body)`.
+/// Kept apart from the HTTP library so it is tested without sockets. Reads at most
+/// `limits.max_body_bytes` of the body.
+pub fn serve_one_limited(
+    seg: &super::unipart::NativeSegmenter,
+    method: &str,
+    path: &str,
+    body: &mut dyn std::io::Read,
+    limits: &ServeLimits,
+) -> (u16, String) {
+    use std::io::Read as _;
     let err = |status: u16, m: String| (status, serde_json::json!({ "error": m }).to_string());
     match (method, path) {
         ("GET", "/v1/health") => (
@@ -285,8 +322,16 @@ pub fn serve_one(
         ),
         ("POST", "/v1/segment") => {
             let mut text = String::new();
-            if let Err(e) = body.read_to_string(&mut text) {
+            if let Err(e) = std::io::Read::take(&mut *body, limits.max_body_bytes.saturating_add(1))
+                .read_to_string(&mut text)
+            {
                 return err(400, format!("cannot read the body: {e}"));
+            }
+            if text.len() as u64 > limits.max_body_bytes {
+                return too_large(format!(
+                    "the body is over {} bytes (serve-segmenter --max-body-mb)",
+                    limits.max_body_bytes
+                ));
             }
             let req: ServeRequest = match serde_json::from_str(&text) {
                 Ok(r) => r,
@@ -308,6 +353,13 @@ pub fn serve_one(
             }
             if req.prompts.is_empty() {
                 return err(400, "`prompts` is empty".into());
+            }
+            if req.points.len() > limits.max_points {
+                return too_large(format!(
+                    "{} points, more than {} (serve-segmenter --max-points)",
+                    req.points.len(),
+                    limits.max_points
+                ));
             }
             if let Some(i) = req
                 .points
