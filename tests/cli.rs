@@ -484,3 +484,55 @@ fn only_matching_no_episode_is_an_error() {
     );
     assert!(!dir.path().join("run").join("episodes.jsonl").exists());
 }
+
+/// Regression: `replay` from another working directory claimed the inputs had changed (the manifest
+/// keys input files by the paths the run saw, relative to where it started).
+#[test]
+fn replay_from_another_working_directory_reproduces() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    for sub in ["scenes/objects", "robots/franka_panda", "scenarios"] {
+        std::fs::create_dir_all(dir.path().join(sub)).unwrap();
+    }
+    for file in [
+        "scenes/tabletop.toml",
+        "scenes/objects/hammer.toml",
+        "scenes/objects/mug.toml",
+        "scenes/objects/pot_lid.toml",
+        "robots/franka_panda/panda.urdf",
+        "robots/franka_panda/robot.toml",
+        "scenarios/smoke.toml",
+    ] {
+        std::fs::copy(root.join(file), dir.path().join(file)).unwrap();
+    }
+    let id = "hammer-handle-franka_panda-part_of_object-p1";
+    // The run starts in the copy, naming its scenario relative to it.
+    let ok = partgrasp()
+        .current_dir(dir.path())
+        .args([
+            "run",
+            "--quiet",
+            "--only",
+            id,
+            "scenarios/smoke.toml",
+            "--out",
+            "run",
+        ])
+        .status()
+        .unwrap();
+    assert!(ok.success());
+    let elsewhere = tempfile::tempdir().unwrap();
+    let replay = partgrasp()
+        .current_dir(elsewhere.path())
+        .arg("replay")
+        .arg(dir.path().join("run"))
+        .arg(id)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&replay.stdout);
+    assert!(
+        replay.status.success() && stdout.contains("reproduced"),
+        "{stdout}{}",
+        String::from_utf8_lossy(&replay.stderr)
+    );
+}

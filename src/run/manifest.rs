@@ -94,9 +94,14 @@ pub struct Manifest {
     pub thresholds: ScenarioThresholds,
     #[serde(default)]
     pub unavailable_robots: Vec<UnavailableRobot>,
-    /// xxh3 of every input file (scenario, layout, objects, robot folders, segmenter model files).
+    /// xxh3 of every input file (scenario, layout, objects, robot folders, segmenter model files), by
+    /// path as the run saw it (relative to `working_dir` when relative).
     #[serde(default)]
     pub asset_hashes: BTreeMap<String, String>,
+    /// The working directory the run started in, against which relative paths above are resolved
+    /// (absent in manifests written before it was recorded).
+    #[serde(default)]
+    pub working_dir: Option<PathBuf>,
     pub partgrasp_version: String,
     pub threads: usize,
     /// Episodes the run was started with (after `--only`).
@@ -119,6 +124,7 @@ impl Manifest {
             thresholds: scenario.thresholds,
             unavailable_robots: scenario.unavailable_robots.clone(),
             asset_hashes: scenario.asset_hashes()?,
+            working_dir: std::env::current_dir().ok(),
             partgrasp_version: env!("CARGO_PKG_VERSION").to_string(),
             threads,
             episodes: scenario.specs.len(),
@@ -171,11 +177,19 @@ impl Manifest {
         if let Some(segmenter) = self.options.segmenter {
             scenario.set_segmenter(segmenter)?;
         }
-        let current = scenario.asset_hashes()?;
+        // Files are compared by where they are, not by how a path spelled them: a replay from another
+        // working directory sees the same files under other relative paths.
+        let current: BTreeMap<PathBuf, String> = scenario
+            .asset_hashes()?
+            .into_iter()
+            .map(|(file, hash)| (canonical(Path::new(&file), None), hash))
+            .collect();
         let changed: Vec<&str> = self
             .asset_hashes
             .iter()
-            .filter(|(file, hash)| current.get(*file) != Some(*hash))
+            .filter(|(file, hash)| {
+                current.get(&canonical(Path::new(file), self.working_dir.as_deref())) != Some(*hash)
+            })
             .map(|(file, _)| file.as_str())
             .collect();
         if !changed.is_empty() {
@@ -195,4 +209,14 @@ impl Manifest {
         .apply(&mut scenario)?;
         Ok(scenario)
     }
+}
+
+/// `file` as an absolute path without `..`, a relative one taken from `base` (else the current
+/// directory); as joined when it does not exist (a deleted input then reads as changed).
+fn canonical(file: &Path, base: Option<&Path>) -> PathBuf {
+    let joined = match base {
+        Some(base) if file.is_relative() => base.join(file),
+        _ => file.to_path_buf(),
+    };
+    std::fs::canonicalize(&joined).unwrap_or(joined)
 }
