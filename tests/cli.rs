@@ -310,10 +310,9 @@ fn resume_refuses_a_changed_scenario() {
     assert!(err.contains("changed since the run started"), "{err}");
 }
 
-/// `replay` re-runs one finished episode from the manifest and reproduces it; it refuses when an input
-/// (here the object file) changed since the run.
-#[test]
-fn replay_reproduces_an_episode_and_refuses_changed_inputs() {
+/// A temporary copy of everything `scenarios/smoke.toml` reads (layout, its objects, the Franka), at the
+/// same relative paths, so a test can edit an input or run from elsewhere.
+fn smoke_inputs_copy() -> tempfile::TempDir {
     let dir = tempfile::tempdir().unwrap();
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     for sub in ["scenes/objects", "robots/franka_panda", "scenarios"] {
@@ -330,6 +329,14 @@ fn replay_reproduces_an_episode_and_refuses_changed_inputs() {
     ] {
         std::fs::copy(root.join(file), dir.path().join(file)).unwrap();
     }
+    dir
+}
+
+/// `replay` re-runs one finished episode from the manifest and reproduces it; it refuses when an input
+/// (here the object file) changed since the run.
+#[test]
+fn replay_reproduces_an_episode_and_refuses_changed_inputs() {
+    let dir = smoke_inputs_copy();
     let id = "hammer-handle-franka_panda-part_of_object-p1";
     let out = dir.path().join("run");
     let ok = partgrasp()
@@ -489,22 +496,7 @@ fn only_matching_no_episode_is_an_error() {
 /// keys input files by the paths the run saw, relative to where it started).
 #[test]
 fn replay_from_another_working_directory_reproduces() {
-    let dir = tempfile::tempdir().unwrap();
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-    for sub in ["scenes/objects", "robots/franka_panda", "scenarios"] {
-        std::fs::create_dir_all(dir.path().join(sub)).unwrap();
-    }
-    for file in [
-        "scenes/tabletop.toml",
-        "scenes/objects/hammer.toml",
-        "scenes/objects/mug.toml",
-        "scenes/objects/pot_lid.toml",
-        "robots/franka_panda/panda.urdf",
-        "robots/franka_panda/robot.toml",
-        "scenarios/smoke.toml",
-    ] {
-        std::fs::copy(root.join(file), dir.path().join(file)).unwrap();
-    }
+    let dir = smoke_inputs_copy();
     let id = "hammer-handle-franka_panda-part_of_object-p1";
     // The run starts in the copy, naming its scenario relative to it.
     let ok = partgrasp()

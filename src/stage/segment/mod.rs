@@ -273,12 +273,6 @@ impl PartSegmenter for OracleSegmenter<'_> {
     }
 }
 
-impl std::fmt::Display for SegmenterKind {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -162,9 +162,3 @@ impl SensorKind {
         }
     }
 }
-
-impl std::fmt::Display for SensorKind {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
