@@ -106,6 +106,20 @@ pub enum Command {
         /// Run directory (holding episodes.jsonl).
         run: PathBuf,
     },
+    /// Merge shard run directories (`run --shard K/N`, array tasks) into one run directory: the
+    /// records, reports and recordings one machine would have written. Refuses shards of different
+    /// runs, a shard given twice, overlaps, and missing episodes (unless --partial).
+    Merge {
+        /// The shard run directories.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// The merged run directory to create.
+        #[arg(long)]
+        out: PathBuf,
+        /// Merge what exists when shards or episodes are missing; the manifest and report list them.
+        #[arg(long)]
+        partial: bool,
+    },
     /// Compare a candidate run with a baseline: per object × robot, the change in success with a
     /// two-sided Fisher exact test (Holm-corrected). Exits 1 when any regression is found.
     Compare {
@@ -243,8 +257,18 @@ pub struct RunArgs {
     pub scenario: Option<PathBuf>,
     /// Continue an interrupted run in this directory: its manifest names the scenario (whose hash must
     /// still match) and the options it ran with; finished episodes are kept, the rest are run.
-    #[arg(long, conflicts_with_all = ["out", "only", "sensor", "segmenter", "captures", "engine", "record"])]
+    #[arg(long, conflicts_with_all = ["out", "only", "sensor", "segmenter", "captures", "engine", "record", "shard", "resume_if_exists"])]
     pub resume: Option<PathBuf>,
+    /// Run only shard K of N (0-based): the episodes whose id hashes to K (an `--engine both` pair
+    /// stays together). Without it, a Slurm array task takes its place in the array
+    /// (SLURM_ARRAY_TASK_ID, _MIN, _STEP, _COUNT) and a Kubernetes Indexed Job pod its
+    /// JOB_COMPLETION_INDEX of PARTGRASP_SHARD_COUNT. `partgrasp merge` combines the shards.
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<partgrasp::run::shard::Shard>,
+    /// When --out already holds a run of this scenario with these options (a requeued array task),
+    /// resume it instead of refusing the directory; another run there is still refused.
+    #[arg(long, requires = "out")]
+    pub resume_if_exists: bool,
     /// Parent folder of run directories.
     #[arg(long, default_value = "runs")]
     pub runs: PathBuf,

@@ -40,6 +40,7 @@ fn main() -> Result<()> {
         }
         Command::ValidateSensor { seed, json } => validate_sensor(seed, json),
         Command::Report { run } => report_run(&run),
+        Command::Merge { dirs, out, partial } => merge(&dirs, &out, partial),
         Command::Replay {
             run,
             episode,
@@ -110,6 +111,15 @@ fn set_threads(threads: Option<usize>) -> Result<()> {
 
 fn run(args: RunArgs) -> Result<()> {
     set_threads(args.threads)?;
+    let shard = match args.resume {
+        Some(_) => None,
+        None => run::shard::resolve(args.shard, |k| std::env::var(k).ok())?,
+    };
+    if let Some((shard, source)) = &shard {
+        if !args.quiet || *source != run::shard::ShardSource::Flag {
+            eprintln!("shard {shard} ({})", source.describe());
+        }
+    }
     let request = match args.resume {
         Some(dir) => RunRequest::Resume { dir },
         None => RunRequest::Fresh {
@@ -125,8 +135,10 @@ fn run(args: RunArgs) -> Result<()> {
                 engine: args.engine,
                 captures: args.captures,
                 record: Default::default(),
+                shard: shard.map(|(s, _)| s),
             },
             record: args.record,
+            resume_existing: args.resume_if_exists,
         },
     };
     let prepared = run::prepare(request, rayon::current_num_threads())?;
@@ -188,6 +200,21 @@ fn replay(run: &Path, episode: &str, record: bool) -> Result<()> {
         if r.success { "success" } else { "failure" },
         r.failure.map_or("-", |f| f.as_str())
     );
+    Ok(())
+}
+
+fn merge(dirs: &[std::path::PathBuf], out: &Path, partial: bool) -> Result<()> {
+    let merged = run::merge::merge(dirs, out, partial)?;
+    print!("{}", merged.report.table());
+    println!("{}", merged.report.headline);
+    println!("timing: {}", merged.report.timings.clock_line());
+    println!("episodes: {}", merged.dir.episodes().display());
+    if !merged.missing.is_empty() {
+        eprintln!(
+            "warning: partial merge, {} episodes missing (listed in the report)",
+            merged.missing.len()
+        );
+    }
     Ok(())
 }
 

@@ -70,6 +70,17 @@ pub enum Error {
     /// its inputs changed since the run started.
     #[error("{path}: {message}")]
     RunDir { path: PathBuf, message: String },
+    /// An environment variable the run reads (an array job's task index) is not usable.
+    #[error("environment variable {variable}: {message}")]
+    Environment { variable: String, message: String },
+    /// Run directories that cannot be merged into one run: `field` of the manifest (or the records)
+    /// of `path` disagrees with the others, repeats them, or leaves episodes missing.
+    #[error("{path}: {field}: {message}")]
+    Merge {
+        path: PathBuf,
+        field: String,
+        message: String,
+    },
     /// Something this build was compiled without (a cargo feature) was asked for.
     #[error("{message}")]
     NotInThisBuild { message: String },

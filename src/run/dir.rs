@@ -102,14 +102,25 @@ impl RunDir {
     /// The report of `records`, holding what the manifest says about the scenario (the `[thresholds]`
     /// it declared, the robots it could not run) and the wall clock the run's own report.json kept.
     pub fn report(&self, records: &[EpisodeRecord]) -> Report {
-        let clock = Report::load(&self.path.join("report.json"))
-            .ok()
-            .and_then(|r| r.timings.run);
+        let kept = Report::load(&self.path.join("report.json")).ok();
+        let (clock, shards) =
+            kept.map_or((None, Vec::new()), |r| (r.timings.run, r.timings.shards));
         let manifest = Manifest::read(&self.path).ok();
+        // A partial merge's missing episodes, less any a resume has run since.
+        let missing: Vec<String> = manifest.as_ref().map_or(Vec::new(), |m| {
+            m.missing_episodes
+                .iter()
+                .filter(|id| !records.iter().any(|r| &r.episode_id == *id))
+                .cloned()
+                .collect()
+        });
+        let expected = manifest.as_ref().map_or(records.len(), |m| m.episodes);
         Report::new(records)
             .with_thresholds(manifest.as_ref().map(|m| m.thresholds).unwrap_or_default())
             .with_unavailable(manifest.map(|m| m.unavailable_robots).unwrap_or_default())
+            .with_missing(missing, expected)
             .with_clock(clock)
+            .with_shard_clocks(shards)
     }
 }
 

@@ -12,6 +12,7 @@ use crate::episode::EpisodeSettings;
 use crate::output::recording::RecordMode;
 use crate::output::report::{ScenarioThresholds, UnavailableRobot};
 use crate::run::scenario::Scenario;
+use crate::run::shard::Shard;
 use crate::stage::physics::EngineKind;
 use crate::stage::segment::SegmenterKind;
 use crate::stage::sensor::SensorKind;
@@ -44,9 +45,17 @@ pub struct RunOptions {
     /// Which recordings the run writes.
     #[serde(default)]
     pub record: RecordMode,
+    /// `--shard K/N` (or an array task's place): only the episodes of that shard.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shard: Option<Shard>,
 }
 
 impl RunOptions {
+    /// The options as one line of JSON, for messages that compare two runs.
+    pub fn describe(&self) -> String {
+        serde_json::to_string(self).unwrap_or_else(|_| format!("{self:?}"))
+    }
+
     /// Puts `scenario` on these options: sensor, segmenter (loading its model), engine, `--only`. Then
     /// refuses an episode on an engine this build lacks, before any episode runs.
     pub fn apply(&self, scenario: &mut Scenario) -> Result<()> {
@@ -71,6 +80,10 @@ impl RunOptions {
                     format!("text in an episode id; no episode's id contains {filter:?}"),
                 ));
             }
+        }
+        if let Some(shard) = self.shard {
+            // After `--only`: a shard of the filtered run. An empty shard is a valid run of nothing.
+            scenario.specs.retain(|s| shard.holds(s));
         }
         scenario.ensure_engines()
     }
@@ -107,6 +120,20 @@ pub struct Manifest {
     /// Episodes the run was started with (after `--only`).
     pub episodes: usize,
     pub settings: EpisodeSettings,
+    /// A merged run's shards (`partgrasp merge`): each directory, its shard and its episode count.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub merged_from: Vec<MergedShard>,
+    /// Episodes of the scenario a partial merge (`merge --partial`) lacks, in scenario order.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub missing_episodes: Vec<String>,
+}
+
+/// One shard directory a merged run was combined from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MergedShard {
+    pub dir: PathBuf,
+    pub shard: Shard,
+    pub episodes: usize,
 }
 
 pub const FILE: &str = "manifest.json";
@@ -129,7 +156,17 @@ impl Manifest {
             threads,
             episodes: scenario.specs.len(),
             settings: scenario.settings.clone(),
+            merged_from: Vec::new(),
+            missing_episodes: Vec::new(),
         })
+    }
+
+    /// The scenario file: the path as given when it exists from here, else the absolute one.
+    pub fn scenario_file(&self) -> PathBuf {
+        match &self.scenario_path_absolute {
+            Some(abs) if !self.scenario_path.exists() => abs.clone(),
+            _ => self.scenario_path.clone(),
+        }
     }
 
     pub fn write(&self, dir: &Path) -> Result<()> {
@@ -156,10 +193,7 @@ impl Manifest {
     /// replaying would mix two experiments).
     pub fn scenario(&self, dir: &Path) -> Result<Scenario> {
         let path = dir.join(FILE);
-        let scenario_path = match &self.scenario_path_absolute {
-            Some(abs) if !self.scenario_path.exists() => abs.clone(),
-            _ => self.scenario_path.clone(),
-        };
+        let scenario_path = self.scenario_file();
         let mut scenario = Scenario::load(&scenario_path)?;
         let now = format!("{:016x}", scenario.file_hash);
         if self.scenario_hash != now {

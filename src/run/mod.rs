@@ -7,8 +7,10 @@
 
 pub mod dir;
 pub mod manifest;
+pub mod merge;
 pub mod replay;
 pub mod scenario;
+pub mod shard;
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -33,6 +35,9 @@ pub enum RunRequest {
         options: RunOptions,
         /// `--record`, before [`RecordMode::resolve`] fills in the build's default.
         record: Option<RecordMode>,
+        /// `--resume-if-exists`: when `out` already holds a run of this scenario with these options
+        /// (a requeued array task), resume it instead of refusing the directory.
+        resume_existing: bool,
     },
     /// Continue an interrupted run: its manifest gives the scenario and the options.
     Resume { dir: PathBuf },
@@ -79,10 +84,15 @@ pub fn prepare(request: RunRequest, threads: usize) -> Result<PreparedRun> {
             runs,
             mut options,
             record,
+            resume_existing,
         } => {
             let mut scenario = Scenario::load(&scenario)?;
             options.apply(&mut scenario)?;
             options.record = RecordMode::resolve(record)?;
+            if let Some(out) = out.as_ref().filter(|o| resume_existing && has_manifest(o)) {
+                same_run(out, &scenario, &options)?;
+                return prepare(RunRequest::Resume { dir: out.clone() }, threads);
+            }
             let dir = match out {
                 Some(out) => RunDir::create(out)?,
                 None => RunDir::create_unique(&runs, &scenario.name)?,
@@ -100,6 +110,38 @@ pub fn prepare(request: RunRequest, threads: usize) -> Result<PreparedRun> {
     }
 }
 
+fn has_manifest(dir: &std::path::Path) -> bool {
+    dir.join(manifest::FILE).is_file()
+}
+
+/// `--resume-if-exists`: the run in `dir` must be this scenario (same file hash) with these options;
+/// its inputs are checked when it resumes.
+fn same_run(dir: &std::path::Path, scenario: &Scenario, options: &RunOptions) -> Result<()> {
+    let m = Manifest::read(dir)?;
+    let hash = format!("{:016x}", scenario.file_hash);
+    let refuse = |what: String| crate::base::error::Error::RunDir {
+        path: dir.to_path_buf(),
+        message: format!(
+            "holds another run ({what}); --resume-if-exists resumes only the same scenario \
+             with the same options: choose another --out"
+        ),
+    };
+    if m.scenario_hash != hash {
+        return Err(refuse(format!(
+            "scenario {} hash {}, not {hash}",
+            m.scenario, m.scenario_hash
+        )));
+    }
+    if &m.options != options {
+        return Err(refuse(format!(
+            "options {}, not {}",
+            m.options.describe(),
+            options.describe()
+        )));
+    }
+    Ok(())
+}
+
 impl PreparedRun {
     /// Runs every episode not yet finished (calling `on_done` after each), then writes report.json,
     /// report.md and report.html.
@@ -109,7 +151,7 @@ impl PreparedRun {
         }
         let started = Instant::now();
         let episodes = self.dir.episodes();
-        let records = if self.resumed {
+        let records = if self.resumed && episodes.exists() {
             self.scenario.resume(&episodes, on_done)?
         } else {
             self.scenario.run(&episodes, on_done)?

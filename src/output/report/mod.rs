@@ -322,6 +322,9 @@ pub struct Report {
     /// Per-stage times, and the run's wall clock when the run itself wrote the report.
     #[serde(default)]
     pub timings: timings::Timings,
+    /// Episodes of the scenario this run lacks (a partial merge of shards), in scenario order.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub missing_episodes: Vec<String>,
 }
 
 impl Report {
@@ -353,6 +356,7 @@ impl Report {
             unavailable_robots: Vec::new(),
             agreement: agreement::agreement(records),
             timings: timings::Timings::new(records),
+            missing_episodes: Vec::new(),
         }
     }
 
@@ -368,12 +372,47 @@ impl Report {
         self
     }
 
-    /// "Not run: robot (reason)" lines, one per unavailable robot.
+    /// The same report, for a run that lacks `missing` of its scenario's `expected` episodes (a partial
+    /// merge): the headline says so, and every page lists them.
+    pub fn with_missing(mut self, missing: Vec<String>, expected: usize) -> Self {
+        if !missing.is_empty() {
+            self.headline = format!(
+                "INCOMPLETE ({} of {expected} episodes missing): {}",
+                missing.len(),
+                self.headline
+            );
+        }
+        self.missing_episodes = missing;
+        self
+    }
+
+    /// The same report, with the wall clock of each shard a merged run was combined from.
+    pub fn with_shard_clocks(mut self, clocks: Vec<timings::ShardClock>) -> Self {
+        self.timings.shards = clocks;
+        self
+    }
+
+    /// "Not run: robot (reason)" lines, one per unavailable robot, and a line naming the episodes a
+    /// partial merge lacks.
     pub fn not_run_lines(&self) -> Vec<String> {
-        self.unavailable_robots
+        let mut lines: Vec<String> = self
+            .unavailable_robots
             .iter()
             .map(|u| format!("Not run: robot {} ({})", u.robot, u.reason))
-            .collect()
+            .collect();
+        if !self.missing_episodes.is_empty() {
+            lines.push(format!(
+                "Missing: {} episode{} of the scenario, not in any merged shard: {}",
+                self.missing_episodes.len(),
+                if self.missing_episodes.len() == 1 {
+                    ""
+                } else {
+                    "s"
+                },
+                self.missing_episodes.join(", ")
+            ));
+        }
+        lines
     }
 
     /// The same report, holding the scenario's thresholds.

@@ -100,6 +100,18 @@ pub struct Timings {
     pub robots: Vec<RobotTimings>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub run: Option<RunClock>,
+    /// A merged run's shards, each with the clock its own run kept.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub shards: Vec<ShardClock>,
+}
+
+/// One shard's wall clock, as its run directory's report kept it.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+pub struct ShardClock {
+    /// The shard's index and count (`K/N`).
+    pub index: usize,
+    pub count: usize,
+    pub clock: RunClock,
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -150,6 +162,7 @@ impl Timings {
                 })
                 .collect(),
             run: None,
+            shards: Vec::new(),
         }
     }
 
@@ -164,6 +177,19 @@ impl Timings {
                 if c.threads == 1 { "" } else { "s" },
                 c.episodes_per_second()
             ),
+            None if !self.shards.is_empty() => {
+                let walls: Vec<f64> = self.shards.iter().map(|s| s.clock.wall_s).collect();
+                let (lo, hi) = walls.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &w| {
+                    (lo.min(w), hi.max(w))
+                });
+                let episodes: usize = self.shards.iter().map(|s| s.clock.episodes).sum();
+                format!(
+                    "{episodes} episodes merged from {} shards, each {lo:.1}–{hi:.1} s wall \
+                     ({:.1} s summed over shards)",
+                    self.shards.len(),
+                    walls.iter().sum::<f64>()
+                )
+            }
             None => "no wall clock (report rebuilt from episodes)".to_string(),
         }
     }
