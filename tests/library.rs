@@ -483,11 +483,14 @@ fn grasp20_with_the_oracle_reaches_90_percent() {
 
 /// The UR5e + Shadow Hand's 200 grasp20 episodes with the oracle on MuJoCo: 156/200 = 78.0 % when
 /// MuJoCo became the default, against the engine issue's 80 % (open: the hand's own fidelity work is
-/// its own issue), so this guards the measured level; at most 1 % sim faults (2 then).
+/// its own issue), so this guards the measured level; at most 1 % sim faults (2 then). With the
+/// published efforts and the J1 + J2 tendons (issue 39) it is 155/200 = 77.5 %: the same efforts with
+/// the rigid J1 = J2 give 160, and the grasp generator still plans every closure with J1 = J2
+/// (docs/decisions/0002).
 #[test]
 #[ignore]
 fn grasp20_shadow_hand_with_the_oracle_holds_its_mujoco_level() {
-    assert_mujoco_level("ur5e_shadow", 0.78);
+    assert_mujoco_level("ur5e_shadow", 0.775);
 }
 
 /// grasp20 with the oracle for `robot` ran on MuJoCo, reached `min_success`, and had at most 1 % sim

@@ -1,6 +1,8 @@
 //! The Shadow Dexterous Hand model (robots/ur5e_shadow/shadow_hand_right.urdf) against Shadow's
 //! published kinematics (facts.md): joint count, ranges, the J1–J2 coupling, finger geometry.
 
+mod common;
+
 use std::path::Path;
 
 use nalgebra::Vector3;
@@ -985,16 +987,17 @@ fn the_open_hand_arrives_clear_of_the_lying_handle_it_used_to_press() {
 }
 
 /// A grip that holds while the object turns about it reads `pivoted`, not `slipped`: grasp20's frying
-/// pan at placement 0 (`{part} of a {object}`), whose tripod grip on the handle rises 146 mm with 7 mm of
-/// slip while the pan's rim stays on the table. Before the reason existed, this read `slipped` like a
-/// hand that rose empty.
+/// pan at placement 1 (`{part} of a {object}`), whose tripod grip on the handle rises 156 mm with 5 mm of
+/// slip while the pan's rim stays within 3 mm of the table. Before the reason existed, this read
+/// `slipped` like a hand that rose empty. (Placement 0 pivoted until the hand's published efforts and
+/// tendons; it now holds.)
 #[test]
 fn a_pan_turning_in_a_grip_that_holds_is_scored_pivoted() {
     use partgrasp::stage::score::FailureReason;
-    let (s, spec) = grasp20_episode("frying_pan", 0);
+    let (s, spec) = grasp20_episode("frying_pan", 1);
     assert_eq!(
         (spec.placement_seed, spec.seed),
-        (16831092561643478511, 5545455893867610670),
+        (5074354923204664622, 747681867220529680),
         "not grasp20's episode"
     );
     let record = s.run_one(&spec).unwrap();
@@ -1010,12 +1013,12 @@ fn a_pan_turning_in_a_grip_that_holds_is_scored_pivoted() {
 
 /// Regression: in pinch and tripod the thumb is a post the fingers press the part against, and with
 /// the fingers' servos (10 N·m/rad) it gave way as they squeezed. On grasp20's pot lid (traced at
-/// placement 1) the thumb sat 0.09 rad off its post, its pad slid 19 mm up the knob onto the rim and
-/// the hand rose without the lid. With the thumb's own stiffer servos (`thumb_stiffness`, 40 N·m/rad)
-/// the lid at placement 0 is lifted; with the fingers' it still comes away empty. Since the ring and
-/// little fingers' J4 axes were turned to the published +y (servoed at 0, so only rapier's solver basis
-/// changed), the lifted lid also touches the middle fingertip, and the verdict is wrong_part: the post
-/// is what this pins, so it asserts the lift.
+/// placement 1, rapier) the thumb sat 0.09 rad off its post, its pad slid 19 mm up the knob onto the rim
+/// and the hand rose without the lid; the thumb's own stiffer servos (`thumb_stiffness`, 40 N·m/rad)
+/// were chosen there. With the published efforts (THJ2 and THJ1 1 N·m, from 1.5) rapier's post gives
+/// way at either stiffness on this episode, so this pins it on MuJoCo, the default engine: with the
+/// stiff thumb the lid is lifted by the knob alone; with the fingers' stiffness the thumb's pad ends on
+/// the lid (`wrong_part`, the thumb's distal link), the same giving way.
 #[test]
 fn the_thumb_post_holds_against_the_fingers_squeeze() {
     use partgrasp::stage::score::FailureReason;
@@ -1025,20 +1028,20 @@ fn the_thumb_post_holds_against_the_fingers_squeeze() {
         (11029115124726035441, 16847922320451336422),
         "not grasp20's episode"
     );
-    // Traced and measured on rapier (thumb_stiffness was chosen there).
-    spec.engine = partgrasp::stage::physics::EngineKind::Rapier;
+    spec.engine = partgrasp::stage::physics::EngineKind::Mujoco;
     let stiff = s.run_one(&spec).unwrap();
     let rig = s.rigs.get_mut("ur5e_shadow").unwrap();
     assert_eq!(rig.robot.control.thumb_stiffness, Some(40.0));
     rig.robot.control.thumb_stiffness = None;
     let soft = s.run_one(&spec).unwrap();
+    assert!(stiff.success, "{stiff:?}");
+    assert_eq!(soft.failure, Some(FailureReason::WrongPart), "{soft:?}");
     assert!(
-        stiff.object_rise_m >= s.settings.score.min_rise
-            && stiff.failure != Some(FailureReason::Slipped),
-        "{stiff:?}"
+        soft.failure_detail
+            .as_deref()
+            .is_some_and(|d| d.contains("TH_")),
+        "{soft:?}"
     );
-    assert_eq!(soft.failure, Some(FailureReason::Slipped), "{soft:?}");
-    assert!(soft.object_rise_m < 0.01, "{soft:?}");
 }
 
 /// The thumb's servos are the stiffer ones; every other finger joint keeps the fingers' gains, and
@@ -1227,4 +1230,125 @@ fn fingertips_follow_the_published_kinematics_including_abduction() {
         }
     }
     eprintln!("worst fingertip difference {:.4} mm", worst * 1e3);
+}
+
+/// On MuJoCo each finger's J1 + J2 is one fixed tendon with one position actuator, force-limited at
+/// Menagerie's 1 N m, and no joint equality: the distal joint is free to conform (issue 39).
+#[test]
+fn the_mujoco_model_drives_each_fingers_j1_and_j2_with_one_tendon() {
+    use partgrasp::stage::physics::{mjcf, PhysicsSettings};
+    let layout = common::layout();
+    let robot = ur5e_shadow();
+    let scene = partgrasp::model::scene::Scene::place(&layout, &common::object("mug"), 3);
+    let m = mjcf::compile(&scene, &robot, &PhysicsSettings::default()).unwrap();
+    assert_eq!(m.tendons.len(), 4, "FF, MF, RF and LF");
+    let name = |ji: usize| robot.model.joints[ji].name.clone();
+    let mut pairs: Vec<(String, String)> = m
+        .tendons
+        .iter()
+        .map(|(_, l, f)| (name(*l), name(*f)))
+        .collect();
+    pairs.sort();
+    assert_eq!(
+        pairs,
+        [
+            ("FFJ2", "FFJ1"),
+            ("LFJ2", "LFJ1"),
+            ("MFJ2", "MFJ1"),
+            ("RFJ2", "RFJ1")
+        ]
+        .map(|(a, b)| (a.to_string(), b.to_string()))
+    );
+    assert_eq!(m.xml.matches("<fixed name=\"tendon").count(), 4);
+    assert_eq!(
+        m.xml.matches("tendon=\"tendon").count(),
+        4,
+        "one actuator per tendon"
+    );
+    for (actuator, _, _) in &m.tendons {
+        let line = m
+            .xml
+            .lines()
+            .find(|l| l.contains(&format!("<position name=\"{actuator}\"")))
+            .unwrap();
+        assert!(line.contains("forcerange=\"-1 1\""), "{line}");
+    }
+    assert_eq!(
+        m.xml.matches("<joint joint1=").count(),
+        0,
+        "no J1 = J2 equality"
+    );
+    // J1 and J2 have no servo of their own.
+    for (_, l, f) in &m.tendons {
+        assert!(!m.actuators.iter().any(|(_, ji)| ji == l || ji == f));
+    }
+}
+
+/// The published efforts (Menagerie's force ranges): thumb 3 / 2 / 1 / 1 / 1 N m from THJ5 to THJ1,
+/// every finger joint 1, the wrist 10 and 5.
+#[test]
+fn joint_efforts_are_the_published_ones() {
+    let robot = ur5e_shadow();
+    let effort = |n: &str| {
+        let k = robot.model.joint_index(n).unwrap();
+        robot.model.joints[k].effort
+    };
+    for (joint, e) in [
+        ("THJ5", 3.0),
+        ("THJ4", 2.0),
+        ("THJ3", 1.0),
+        ("THJ2", 1.0),
+        ("THJ1", 1.0),
+        ("WRJ2", 10.0),
+        ("WRJ1", 5.0),
+    ] {
+        assert_eq!(effort(joint), e, "{joint}");
+    }
+    for f in ["FF", "MF", "RF", "LF"] {
+        for j in 1..=4 {
+            assert_eq!(effort(&format!("{f}J{j}")), 1.0, "{f}J{j}");
+        }
+    }
+    assert_eq!(effort("LFJ5"), 1.0);
+}
+
+/// A free finger on MuJoCo: the tendon closes J1 + J2 to its set point and the return springs split
+/// it evenly, the J1 = J2 curl the grasp generator plans with.
+#[cfg(feature = "mujoco")]
+#[test]
+fn a_free_tendon_finger_closes_to_its_set_point_split_evenly() {
+    use partgrasp::stage::physics::{EngineKind, PhysicsSettings};
+    let layout = common::layout();
+    let rig = partgrasp::episode::RobotRig::new(ur5e_shadow(), &layout).unwrap();
+    let robot = &rig.robot;
+    let scene = partgrasp::model::scene::Scene::place(&layout, &common::object("mug"), 3);
+    let q0 = rig.observe_q.clone();
+    let mut engine = EngineKind::Mujoco
+        .build(&scene, robot, &q0, &PhysicsSettings::default())
+        .unwrap();
+    let dof = |n: &str| {
+        robot.model.joints[robot.model.joint_index(n).unwrap()]
+            .dof
+            .unwrap()
+    };
+    let (j2, j1) = (dof("FFJ2"), dof("FFJ1"));
+    let mut target = q0.clone();
+    target[j2] = 0.6;
+    target[j1] = 0.6;
+    let zero = vec![0.0; q0.len()];
+    engine.set_joint_targets(&target, &zero);
+    for _ in 0..1000 {
+        engine.step().unwrap();
+    }
+    let q = engine.joint_positions();
+    assert!(
+        (q[j1] + q[j2] - 1.2).abs() < 0.02,
+        "J1 {} + J2 {}",
+        q[j1],
+        q[j2]
+    );
+    assert!((q[j1] - q[j2]).abs() < 0.05, "J1 {} J2 {}", q[j1], q[j2]);
+    // The tendon's pull is what the closing logic compares with the effort limit, on both joints.
+    let e = engine.drive_efforts(robot, &target, &q);
+    assert_eq!(e[j1], e[j2]);
 }

@@ -439,3 +439,44 @@ fn adding_episodes_to_a_scenario_moves_no_other_episode_to_another_shard() {
     }
     assert!(shared >= 20 * 10, "{shared}");
 }
+
+/// `--engine both`: a MuJoCo episode executes its rapier leader's plan in the same process, so every
+/// shard holds whole pairs, and the shards together hold every episode once.
+#[test]
+fn an_engine_both_pair_stays_in_one_shard() {
+    use partgrasp::run::manifest::{EngineChoice, RunOptions};
+    use partgrasp::run::scenario::Scenario;
+    use partgrasp::run::shard::Shard;
+    let path = common::root().join("scenarios/grasp20.toml");
+    for n in [2, 3, 7] {
+        let mut all = Vec::new();
+        for k in 0..n {
+            let mut scenario = Scenario::load_without_models(&path).unwrap();
+            let options = RunOptions {
+                engine: Some(EngineChoice::Both),
+                shard: Some(Shard::new(k, n).unwrap()),
+                ..Default::default()
+            };
+            options.apply(&mut scenario).unwrap();
+            let ids: Vec<&str> = scenario
+                .specs
+                .iter()
+                .map(|s| s.episode_id.as_str())
+                .collect();
+            for spec in &scenario.specs {
+                if let Some(leader) = &spec.plan_from {
+                    assert!(
+                        ids.contains(&leader.as_str()),
+                        "{} without {leader}",
+                        spec.episode_id
+                    );
+                }
+            }
+            all.extend(scenario.specs.iter().map(|s| s.episode_id.clone()));
+        }
+        let count = all.len();
+        all.sort();
+        all.dedup();
+        assert_eq!((count, all.len()), (800, 800), "{n} shards");
+    }
+}

@@ -12,8 +12,9 @@
        proximal 0.038 m; THJ3 +/-12 deg; THJ2 +/-40 deg; middle 0.032 m; THJ1 -15 .. 90 deg; distal 0.0275 m.
      Masses: 4.0 kg in all against the published "about 4.2 kg with the forearm", split as forearm 3.2 kg, wrist
      0.1 kg, palm 0.3 kg and the phalanges in proportion to their volume (our split; inertias of solid
-     boxes and cylinders of the collision outlines). Efforts: fingers 0.9 N m per joint, thumb 1.5 N m,
-     wrist 10 N m (our limits for the position servos).
+     boxes and cylinders of the collision outlines). Efforts (N m) as the force ranges of MuJoCo Menagerie's
+     Shadow Hand E3M5 (right_hand.xml): every finger joint 1 (on MuJoCo the J1 + J2 tendon's limit), THJ5 3,
+     THJ4 2, THJ3 / THJ2 / THJ1 1, WRJ2 10, WRJ1 5.
      Collision geometry: primitives, as in the published model: capsules for the phalanges, boxes for
      the palm and wrist, a cylinder for the forearm. -->
 <robot name="shadow_hand_right">
@@ -33,7 +34,7 @@
   <joint name="WRJ1" type="revolute">
     <parent link="wrist"/><child link="palm"/>
     <origin xyz="0 0 0.034" rpy="0 0 0"/><axis xyz="1 0 0"/>
-    <limit lower="-0.698132" upper="0.488692" effort="10" velocity="2.0"/>
+    <limit lower="-0.698132" upper="0.488692" effort="5" velocity="2.0"/>
   </joint>
   <link name="palm">
     <inertial><origin xyz="0 0 0.045"/><mass value="0.3"/><inertia ixx="0.0002146" iyy="0.0003874" izz="0.000197" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -42,7 +43,7 @@
   <joint name="FFJ4" type="revolute">
     <parent link="palm"/><child link="FF_knuckle"/>
     <origin xyz="0.033 0 0.095" rpy="0 0 0"/><axis xyz="0 -1 0"/>
-    <limit lower="-0.349066" upper="0.349066" effort="0.9" velocity="2.0"/>
+    <limit lower="-0.349066" upper="0.349066" effort="1.0" velocity="2.0"/>
   </joint>
   <link name="FF_knuckle">
     <inertial><origin xyz="0 0 0"/><mass value="0.008"/><inertia ixx="2e-07" iyy="2e-07" izz="2e-07" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -50,7 +51,7 @@
   <joint name="FFJ3" type="revolute">
     <parent link="FF_knuckle"/><child link="FF_proximal"/>
     <origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="1 0 0"/>
-    <limit lower="-0.261799" upper="1.5708" effort="0.9" velocity="2.0"/>
+    <limit lower="-0.261799" upper="1.5708" effort="1.0" velocity="2.0"/>
   </joint>
   <link name="FF_proximal">
     <inertial><origin xyz="0 0 0.0225"/><mass value="0.03"/><inertia ixx="5.73937e-06" iyy="5.73937e-06" izz="1.35375e-06" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -59,7 +60,7 @@
   <joint name="FFJ2" type="revolute">
     <parent link="FF_proximal"/><child link="FF_middle"/>
     <origin xyz="0 0 0.045" rpy="0 0 0"/><axis xyz="1 0 0"/>
-    <limit lower="0" upper="1.5708" effort="0.9" velocity="2.0"/>
+    <limit lower="0" upper="1.5708" effort="1.0" velocity="2.0"/>
   </joint>
   <link name="FF_middle">
     <inertial><origin xyz="0 0 0.0125"/><mass value="0.017"/><inertia ixx="1.26898e-06" iyy="1.26898e-06" izz="7.67125e-07" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -68,7 +69,7 @@
   <joint name="FFJ1" type="revolute">
     <parent link="FF_middle"/><child link="FF_distal"/>
     <origin xyz="0 0 0.025" rpy="0 0 0"/><axis xyz="1 0 0"/>
-    <limit lower="0" upper="1.5708" effort="0.9" velocity="2.0"/>
+    <limit lower="0" upper="1.5708" effort="1.0" velocity="2.0"/>
     <mimic joint="FFJ2" multiplier="1" offset="0"/>
   </joint>
   <link name="FF_distal">
@@ -78,7 +79,7 @@
   <joint name="MFJ4" type="revolute">
     <parent link="palm"/><child link="MF_knuckle"/>
     <origin xyz="0.011 0 0.099" rpy="0 0 0"/><axis xyz="0 -1 0"/>
-    <limit lower="-0.349066" upper="0.349066" effort="0.9" velocity="2.0"/>
+    <limit lower="-0.349066" upper="0.349066" effort="1.0" velocity="2.0"/>
   </joint>
   <link name="MF_knuckle">
     <inertial><origin xyz="0 0 0"/><mass value="0.008"/><inertia ixx="2e-07" iyy="2e-07" izz="2e-07" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -86,7 +87,7 @@
   <joint name="MFJ3" type="revolute">
     <parent link="MF_knuckle"/><child link="MF_proximal"/>
     <origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="1 0 0"/>
-    <limit lower="-0.261799" upper="1.5708" effort="0.9" velocity="2.0"/>
+    <limit lower="-0.261799" upper="1.5708" effort="1.0" velocity="2.0"/>
   </joint>
   <link name="MF_proximal">
     <inertial><origin xyz="0 0 0.0225"/><mass value="0.03"/><inertia ixx="5.73937e-06" iyy="5.73937e-06" izz="1.35375e-06" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -95,7 +96,7 @@
   <joint name="MFJ2" type="revolute">
     <parent link="MF_proximal"/><child link="MF_middle"/>
     <origin xyz="0 0 0.045" rpy="0 0 0"/><axis xyz="1 0 0"/>
-    <limit lower="0" upper="1.5708" effort="0.9" velocity="2.0"/>
+    <limit lower="0" upper="1.5708" effort="1.0" velocity="2.0"/>
   </joint>
   <link name="MF_middle">
     <inertial><origin xyz="0 0 0.0125"/><mass value="0.017"/><inertia ixx="1.26898e-06" iyy="1.26898e-06" izz="7.67125e-07" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -104,7 +105,7 @@
   <joint name="MFJ1" type="revolute">
     <parent link="MF_middle"/><child link="MF_distal"/>
     <origin xyz="0 0 0.025" rpy="0 0 0"/><axis xyz="1 0 0"/>
-    <limit lower="0" upper="1.5708" effort="0.9" velocity="2.0"/>
+    <limit lower="0" upper="1.5708" effort="1.0" velocity="2.0"/>
     <mimic joint="MFJ2" multiplier="1" offset="0"/>
   </joint>
   <link name="MF_distal">
@@ -116,7 +117,7 @@
   <joint name="RFJ4" type="revolute">
     <parent link="palm"/><child link="RF_knuckle"/>
     <origin xyz="-0.011 0 0.095" rpy="0 0 0"/><axis xyz="0 1 0"/>
-    <limit lower="-0.349066" upper="0.349066" effort="0.9" velocity="2.0"/>
+    <limit lower="-0.349066" upper="0.349066" effort="1.0" velocity="2.0"/>
   </joint>
   <link name="RF_knuckle">
     <inertial><origin xyz="0 0 0"/><mass value="0.008"/><inertia ixx="2e-07" iyy="2e-07" izz="2e-07" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -124,7 +125,7 @@
   <joint name="RFJ3" type="revolute">
     <parent link="RF_knuckle"/><child link="RF_proximal"/>
     <origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="1 0 0"/>
-    <limit lower="-0.261799" upper="1.5708" effort="0.9" velocity="2.0"/>
+    <limit lower="-0.261799" upper="1.5708" effort="1.0" velocity="2.0"/>
   </joint>
   <link name="RF_proximal">
     <inertial><origin xyz="0 0 0.0225"/><mass value="0.03"/><inertia ixx="5.73937e-06" iyy="5.73937e-06" izz="1.35375e-06" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -133,7 +134,7 @@
   <joint name="RFJ2" type="revolute">
     <parent link="RF_proximal"/><child link="RF_middle"/>
     <origin xyz="0 0 0.045" rpy="0 0 0"/><axis xyz="1 0 0"/>
-    <limit lower="0" upper="1.5708" effort="0.9" velocity="2.0"/>
+    <limit lower="0" upper="1.5708" effort="1.0" velocity="2.0"/>
   </joint>
   <link name="RF_middle">
     <inertial><origin xyz="0 0 0.0125"/><mass value="0.017"/><inertia ixx="1.26898e-06" iyy="1.26898e-06" izz="7.67125e-07" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -142,7 +143,7 @@
   <joint name="RFJ1" type="revolute">
     <parent link="RF_middle"/><child link="RF_distal"/>
     <origin xyz="0 0 0.025" rpy="0 0 0"/><axis xyz="1 0 0"/>
-    <limit lower="0" upper="1.5708" effort="0.9" velocity="2.0"/>
+    <limit lower="0" upper="1.5708" effort="1.0" velocity="2.0"/>
     <mimic joint="RFJ2" multiplier="1" offset="0"/>
   </joint>
   <link name="RF_distal">
@@ -152,7 +153,7 @@
   <joint name="LFJ5" type="revolute">
     <parent link="palm"/><child link="LF_metacarpal"/>
     <origin xyz="-0.033 0 0.0207" rpy="0 0 0"/><axis xyz="0.5736 0 0.8192"/>
-    <limit lower="0" upper="0.785398" effort="0.9" velocity="2.0"/>
+    <limit lower="0" upper="0.785398" effort="1.0" velocity="2.0"/>
   </joint>
   <link name="LF_metacarpal">
     <inertial><origin xyz="0 0 0.033"/><mass value="0.03"/><inertia ixx="1.189e-05" iyy="1.189e-05" izz="2e-06" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -162,7 +163,7 @@
   <joint name="LFJ4" type="revolute">
     <parent link="LF_metacarpal"/><child link="LF_knuckle"/>
     <origin xyz="0 0 0.0658" rpy="0 0 0"/><axis xyz="0 1 0"/>
-    <limit lower="-0.349066" upper="0.349066" effort="0.9" velocity="2.0"/>
+    <limit lower="-0.349066" upper="0.349066" effort="1.0" velocity="2.0"/>
   </joint>
   <link name="LF_knuckle">
     <inertial><origin xyz="0 0 0"/><mass value="0.008"/><inertia ixx="2e-07" iyy="2e-07" izz="2e-07" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -170,7 +171,7 @@
   <joint name="LFJ3" type="revolute">
     <parent link="LF_knuckle"/><child link="LF_proximal"/>
     <origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="1 0 0"/>
-    <limit lower="-0.261799" upper="1.5708" effort="0.9" velocity="2.0"/>
+    <limit lower="-0.261799" upper="1.5708" effort="1.0" velocity="2.0"/>
   </joint>
   <link name="LF_proximal">
     <inertial><origin xyz="0 0 0.0225"/><mass value="0.03"/><inertia ixx="5.73937e-06" iyy="5.73937e-06" izz="1.35375e-06" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -179,7 +180,7 @@
   <joint name="LFJ2" type="revolute">
     <parent link="LF_proximal"/><child link="LF_middle"/>
     <origin xyz="0 0 0.045" rpy="0 0 0"/><axis xyz="1 0 0"/>
-    <limit lower="0" upper="1.5708" effort="0.9" velocity="2.0"/>
+    <limit lower="0" upper="1.5708" effort="1.0" velocity="2.0"/>
   </joint>
   <link name="LF_middle">
     <inertial><origin xyz="0 0 0.0125"/><mass value="0.017"/><inertia ixx="1.26898e-06" iyy="1.26898e-06" izz="7.67125e-07" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -188,7 +189,7 @@
   <joint name="LFJ1" type="revolute">
     <parent link="LF_middle"/><child link="LF_distal"/>
     <origin xyz="0 0 0.025" rpy="0 0 0"/><axis xyz="1 0 0"/>
-    <limit lower="0" upper="1.5708" effort="0.9" velocity="2.0"/>
+    <limit lower="0" upper="1.5708" effort="1.0" velocity="2.0"/>
     <mimic joint="LFJ2" multiplier="1" offset="0"/>
   </joint>
   <link name="LF_distal">
@@ -205,7 +206,7 @@
   <joint name="THJ5" type="revolute">
     <parent link="TH_base"/><child link="TH_hub"/>
     <origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="0 0 -1"/>
-    <limit lower="-1.0472" upper="1.0472" effort="1.5" velocity="2.0"/>
+    <limit lower="-1.0472" upper="1.0472" effort="3" velocity="2.0"/>
   </joint>
   <link name="TH_hub">
     <inertial><origin xyz="0 0 0"/><mass value="0.01"/><inertia ixx="4e-07" iyy="4e-07" izz="4e-07" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -213,7 +214,7 @@
   <joint name="THJ4" type="revolute">
     <parent link="TH_hub"/><child link="TH_proximal"/>
     <origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="1 0 0"/>
-    <limit lower="0" upper="1.22173" effort="1.5" velocity="2.0"/>
+    <limit lower="0" upper="1.22173" effort="2" velocity="2.0"/>
   </joint>
   <link name="TH_proximal">
     <inertial><origin xyz="0 0 0.019"/><mass value="0.035"/><inertia ixx="5.27042e-06" iyy="5.27042e-06" izz="2.1175e-06" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -222,7 +223,7 @@
   <joint name="THJ3" type="revolute">
     <parent link="TH_proximal"/><child link="TH_hub2"/>
     <origin xyz="0 0 0.038" rpy="0 0 0"/><axis xyz="1 0 0"/>
-    <limit lower="-0.20944" upper="0.20944" effort="1.5" velocity="2.0"/>
+    <limit lower="-0.20944" upper="0.20944" effort="1" velocity="2.0"/>
   </joint>
   <link name="TH_hub2">
     <inertial><origin xyz="0 0 0"/><mass value="0.005"/><inertia ixx="2e-07" iyy="2e-07" izz="2e-07" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -230,7 +231,7 @@
   <joint name="THJ2" type="revolute">
     <parent link="TH_hub2"/><child link="TH_middle"/>
     <origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="0 -1 0"/>
-    <limit lower="-0.698132" upper="0.698132" effort="1.5" velocity="2.0"/>
+    <limit lower="-0.698132" upper="0.698132" effort="1" velocity="2.0"/>
   </joint>
   <link name="TH_middle">
     <inertial><origin xyz="0 0 0.016"/><mass value="0.025"/><inertia ixx="2.75833e-06" iyy="2.75833e-06" izz="1.25e-06" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -239,7 +240,7 @@
   <joint name="THJ1" type="revolute">
     <parent link="TH_middle"/><child link="TH_distal"/>
     <origin xyz="0 0 0.032" rpy="0 0 0"/><axis xyz="0 -1 0"/>
-    <limit lower="-0.261799" upper="1.5708" effort="1.5" velocity="2.0"/>
+    <limit lower="-0.261799" upper="1.5708" effort="1" velocity="2.0"/>
   </joint>
   <link name="TH_distal">
     <inertial><origin xyz="0 0 0.01375"/><mass value="0.015"/><inertia ixx="1.28375e-06" iyy="1.28375e-06" izz="6.76875e-07" ixy="0" ixz="0" iyz="0"/></inertial>

@@ -225,11 +225,11 @@ impl Executor<'_> {
             self.command(&arm, &arm_rate, &cmd, &rate);
             self.step()?;
             let q = self.engine.joint_positions();
+            let efforts = self.engine.drive_efforts(robot, &cmd, &q);
             for (f, js) in joints.iter().enumerate() {
-                stopped[f] |= js.iter().any(|&(j, d)| {
-                    (robot.servo_gains(j).0 * (cmd[d] - q[d])).abs()
-                        >= hand.stop_effort_fraction * j.effort
-                });
+                stopped[f] |= js
+                    .iter()
+                    .any(|&(j, d)| efforts[d].abs() >= hand.stop_effort_fraction * j.effort);
             }
         }
         // Then squeeze: every stopped finger is commanded to the end of its closing path (the others

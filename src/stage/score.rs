@@ -223,6 +223,8 @@ mod tests {
             stop_effort_fraction: 0.9,
             close_overshoot: 0.0,
             squeeze_effort_fraction: 1.0,
+            distal_coupling: Default::default(),
+            tendon_spring: 0.0,
             preshapes: Vec::new(),
         }
     }

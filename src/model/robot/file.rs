@@ -100,7 +100,28 @@ pub struct DexterousSpec {
     /// (1, the default: commanded to the end of its closing path, the drives saturate).
     #[serde(default = "full_squeeze")]
     pub squeeze_effort_fraction: f64,
+    /// How a finger's URDF mimic pair (J1 following J2) is driven where the engine can model it.
+    #[serde(default)]
+    pub distal_coupling: DistalCoupling,
+    /// With `distal_coupling = "tendon"`: a return spring on each joint of a tendon (N m/rad, rest at
+    /// 0), so that in free space the tendon's pull splits evenly between J1 and J2 (equal springs
+    /// under equal torques) while a blocked joint lets the other conform. 0: no spring.
+    #[serde(default)]
+    pub tendon_spring: f64,
     pub preshapes: Vec<PreshapeSpec>,
+}
+
+/// How a dexterous finger's distal joint follows its middle joint (a URDF mimic pair).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DistalCoupling {
+    /// J1 = J2 exactly, each joint with its own servo (a rigid linkage): every engine.
+    #[default]
+    Rigid,
+    /// One tendon drives J1 + J2 and the distal joint conforms on contact: on MuJoCo a fixed tendon
+    /// with one position actuator per finger, as Menagerie's Shadow Hand E3M5 (`right_hand.xml`);
+    /// rapier, which has no tendons, keeps the rigid coupling.
+    Tendon,
 }
 
 pub(super) fn full_squeeze() -> f64 {

@@ -57,6 +57,13 @@ pub(super) fn resolve_hand(
             return Err(Error::invalid(path, field, "a fraction in (0, 1]"));
         }
     }
+    if !(spec.tendon_spring >= 0.0 && spec.tendon_spring.is_finite()) {
+        return Err(Error::invalid(
+            path,
+            "hand.tendon_spring",
+            "a stiffness ≥ 0 (N m/rad)",
+        ));
+    }
     let mut preshapes = Vec::new();
     for (i, p) in spec.preshapes.iter().enumerate() {
         let vector = |which: &str, values: &std::collections::BTreeMap<String, f64>| {
@@ -126,6 +133,8 @@ pub(super) fn resolve_hand(
         stop_effort_fraction: spec.stop_effort_fraction,
         close_overshoot: spec.close_overshoot,
         squeeze_effort_fraction: spec.squeeze_effort_fraction,
+        distal_coupling: spec.distal_coupling,
+        tendon_spring: spec.tendon_spring,
         preshapes,
     })
 }

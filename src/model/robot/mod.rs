@@ -429,6 +429,9 @@ pub struct DexterousHand {
     pub stop_effort_fraction: f64,
     pub close_overshoot: f64,
     pub squeeze_effort_fraction: f64,
+    pub distal_coupling: file::DistalCoupling,
+    /// N m/rad on each tendon-driven joint (see [`DexterousSpec::tendon_spring`]).
+    pub tendon_spring: f64,
     pub preshapes: Vec<Preshape>,
 }
 
@@ -634,6 +637,28 @@ impl Robot {
     }
 
     /// The dexterous hand, if that is what the arm carries.
+    /// The tendon-driven joint pairs `(leader, follower)` (URDF joint indices): each finger joint that
+    /// mimics another with multiplier 1 and no offset, when the hand's `distal_coupling` is `tendon`.
+    /// Engines with tendons drive each pair's sum with one actuator; the others keep the mimic.
+    pub fn tendon_pairs(&self) -> Vec<(usize, usize)> {
+        let Some(hand) = self.dexterous() else {
+            return Vec::new();
+        };
+        if hand.distal_coupling != file::DistalCoupling::Tendon {
+            return Vec::new();
+        }
+        self.model
+            .joints
+            .iter()
+            .enumerate()
+            .filter(|(_, j)| self.is_finger_joint(j))
+            .filter_map(|(k, j)| {
+                let m = j.mimic?;
+                (m.multiplier == 1.0 && m.offset == 0.0).then_some((m.joint, k))
+            })
+            .collect()
+    }
+
     pub fn dexterous(&self) -> Option<&DexterousHand> {
         match &self.end_effector {
             EndEffector::Dexterous(h) => Some(h),

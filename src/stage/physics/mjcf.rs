@@ -83,8 +83,11 @@ pub struct Mjcf {
     pub joint_names: Vec<Option<String>>,
     /// MJCF body name of each URDF link.
     pub link_bodies: Vec<String>,
-    /// (actuator name, URDF joint index) in actuator order.
+    /// (actuator name, URDF joint index) in actuator order: the joint servos.
     pub actuators: Vec<(String, usize)>,
+    /// (actuator name, leader, follower URDF joint indices): one position actuator on a fixed tendon
+    /// `q_leader + q_follower` per [`Robot::tendon_pairs`] pair, after the joint servos.
+    pub tendons: Vec<(String, usize, usize)>,
 }
 
 pub const OBJECT_BODY: &str = "object";
@@ -327,7 +330,13 @@ pub fn compile(scene: &Scene, robot: &Robot, settings: &PhysicsSettings) -> Resu
     };
     tree.link(0, &robot.world_from_base, 0);
 
-    let actuator_xml = actuator_xml(robot, &joint_names, &actuators);
+    let tendons: Vec<(String, usize, usize)> = robot
+        .tendon_pairs()
+        .into_iter()
+        .map(|(leader, follower)| (format!("tendon{follower}"), leader, follower))
+        .collect();
+    let mut actuator_xml = actuator_xml(robot, &joint_names, &actuators);
+    let tendon_xml = tendon_xml(robot, &joint_names, &tendons, &mut actuator_xml);
     let equality = equality_xml(robot, &joint_names, &solref);
 
     let g = settings.gravity;
@@ -344,6 +353,8 @@ pub fn compile(scene: &Scene, robot: &Robot, settings: &PhysicsSettings) -> Resu
 {body}  </worldbody>
   <contact>
 {pairs}  </contact>
+  <tendon>
+{tendon_xml}  </tendon>
   <actuator>
 {actuator_xml}  </actuator>
   <equality>
@@ -361,7 +372,38 @@ pub fn compile(scene: &Scene, robot: &Robot, settings: &PhysicsSettings) -> Resu
         joint_names,
         link_bodies,
         actuators,
+        tendons,
     })
+}
+
+/// A fixed tendon per tendon-driven pair (`q_leader + q_follower`, as Menagerie's `rh_FFJ0` …), and
+/// its position actuator appended to `actuator_xml`: the leader's gains and effort limit, which the
+/// tendon's force cannot exceed (Menagerie: `forcerange="-1 1"` on every finger tendon).
+fn tendon_xml(
+    robot: &Robot,
+    joint_names: &[Option<String>],
+    tendons: &[(String, usize, usize)],
+    actuator_xml: &mut String,
+) -> String {
+    let mut xml = String::new();
+    for (name, leader, follower) in tendons {
+        let j = &robot.model.joints[*leader];
+        let (kp, kv) = robot.servo_gains(j);
+        let (l, f) = (
+            joint_names[*leader].as_deref().unwrap_or_default(),
+            joint_names[*follower].as_deref().unwrap_or_default(),
+        );
+        let _ = writeln!(
+            xml,
+            "    <fixed name=\"{name}\"><joint joint=\"{l}\" coef=\"1\"/><joint joint=\"{f}\" coef=\"1\"/></fixed>"
+        );
+        let _ = writeln!(
+            actuator_xml,
+            "    <position name=\"{name}\" tendon=\"{name}\" kp=\"{kp}\" kv=\"{kv}\" ctrllimited=\"false\" forcelimited=\"true\" forcerange=\"{} {}\"/>",
+            -j.effort, j.effort
+        );
+    }
+    xml
 }
 
 /// A position servo per actuated joint, with the robot's gains and the URDF effort as force range.
@@ -385,11 +427,15 @@ fn actuator_xml(
     actuator_xml
 }
 
-/// A joint equality per URDF mimic joint.
+/// A joint equality per URDF mimic joint, except the tendon-driven ones.
 fn equality_xml(robot: &Robot, joint_names: &[Option<String>], solref: &str) -> String {
     let model = &robot.model;
+    let tendon_driven: Vec<usize> = robot.tendon_pairs().iter().map(|p| p.1).collect();
     let mut equality = String::new();
     for (ji, j) in model.joints.iter().enumerate() {
+        if tendon_driven.contains(&ji) {
+            continue; // the tendon couples it, and lets it conform
+        }
         let (Some(mimic), Some(follower)) = (j.mimic, joint_names[ji].as_deref()) else {
             continue;
         };
@@ -452,13 +498,28 @@ impl TreeWriter<'_> {
             } else {
                 "limited=\"false\"".to_string()
             };
+            let on_tendon = robot
+                .tendon_pairs()
+                .iter()
+                .any(|&(l, f)| l == ji || f == ji);
+            // A tendon's actuator damps the pair's sum only; each joint's own damping (the finger
+            // servos' 0.05 N m s/rad, Menagerie's joint damping) damps how the pair splits.
+            let damping = match robot.dexterous().filter(|_| on_tendon) {
+                Some(hand) => format!(
+                    " damping=\"{}\" stiffness=\"{}\" springref=\"0\"",
+                    robot.control.finger_damping, hand.tendon_spring
+                ),
+                None => String::new(),
+            };
             let _ = writeln!(
                 self.out,
-                "{indent}  <joint name=\"{jname}\" type=\"{kind}\" axis=\"{}\" armature=\"{armature}\" {range}/>",
+                "{indent}  <joint name=\"{jname}\" type=\"{kind}\" axis=\"{}\" armature=\"{armature}\"{damping} {range}/>",
                 v3(&j.axis.into_inner())
             );
             self.joint_names[ji] = Some(jname);
-            self.actuators.push((format!("act{ji}"), ji));
+            if !on_tendon {
+                self.actuators.push((format!("act{ji}"), ji));
+            }
         }
         if let Some(i) = &model.links[link].inertial {
             let m = &i.inertia;

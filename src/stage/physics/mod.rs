@@ -146,6 +146,12 @@ pub trait PhysicsEngine: Send {
     fn set_joint_targets(&mut self, q: &[f64], qd: &[f64]);
     /// The full robot joint vector.
     fn joint_positions(&self) -> Vec<f64>;
+    /// How hard each DOF's drive pushes towards the set point `cmd` at positions `q`: its servo's
+    /// spring term kp·(cmd − q), before the force limit. A DOF on a tendon (MuJoCo, a hand with
+    /// `distal_coupling = "tendon"`) reports its tendon's, kp·Σ(cmd − q) over the tendon's joints.
+    fn drive_efforts(&self, robot: &Robot, cmd: &[f64], q: &[f64]) -> Vec<f64> {
+        servo_efforts(robot, cmd, q)
+    }
     /// world_from_link for every robot link.
     fn link_poses(&self) -> Vec<Iso>;
     fn object_pose(&self) -> Iso;
@@ -159,6 +165,17 @@ pub trait PhysicsEngine: Send {
     /// The object's kinetic energy and its potential energy under the current gravity, relative to
     /// the world origin (J).
     fn object_energy(&self) -> ObjectEnergy;
+}
+
+/// Every DOF with its own servo: kp·(cmd − q) per movable joint.
+pub fn servo_efforts(robot: &Robot, cmd: &[f64], q: &[f64]) -> Vec<f64> {
+    let mut e = vec![0.0; q.len()];
+    for j in &robot.model.joints {
+        if let Some(d) = j.dof {
+            e[d] = robot.servo_gains(j).0 * (cmd[d] - q[d]);
+        }
+    }
+    e
 }
 
 /// Mechanical energy of the object (J).

@@ -18,9 +18,11 @@ use crate::model::robot::Robot;
 use crate::model::scene::Scene;
 
 struct Actuated {
-    /// Index into `ctrl`, the URDF joint's DOF and its gains.
+    /// Index into `ctrl`, the DOFs it drives (one joint, or a tendon's two, whose sum it servos) and
+    /// its gains.
     actuator: usize,
-    dof: usize,
+    dofs: Vec<usize>,
+    kp: f64,
     kv_over_kp: f64,
 }
 
@@ -86,7 +88,21 @@ impl MujocoEngine {
             let (kp, kv) = robot.servo_gains(j);
             actuated.push(Actuated {
                 actuator: id(MjtObjBase::mjOBJ_ACTUATOR, name)?,
-                dof,
+                dofs: vec![dof],
+                kp,
+                kv_over_kp: kv / kp,
+            });
+        }
+        for (name, leader, follower) in &mjcf.tendons {
+            let (l, f) = (&robot.model.joints[*leader], &robot.model.joints[*follower]);
+            let (Some(dl), Some(df)) = (l.dof, f.dof) else {
+                continue;
+            };
+            let (kp, kv) = robot.servo_gains(l);
+            actuated.push(Actuated {
+                actuator: id(MjtObjBase::mjOBJ_ACTUATOR, name)?,
+                dofs: vec![dl, df],
+                kp,
                 kv_over_kp: kv / kp,
             });
         }
@@ -171,8 +187,25 @@ impl PhysicsEngine for MujocoEngine {
     fn set_joint_targets(&mut self, q: &[f64], qd: &[f64]) {
         let ctrl = self.data.ctrl_mut();
         for a in &self.actuated {
-            ctrl[a.actuator] = q[a.dof] + a.kv_over_kp * qd[a.dof];
+            // A tendon's set point is the sum of its joints' (its length is q_leader + q_follower).
+            let (q, qd): (f64, f64) = a
+                .dofs
+                .iter()
+                .map(|&d| (q[d], qd[d]))
+                .fold((0.0, 0.0), |(sq, sqd), (q, qd)| (sq + q, sqd + qd));
+            ctrl[a.actuator] = q + a.kv_over_kp * qd;
         }
+    }
+
+    fn drive_efforts(&self, robot: &Robot, cmd: &[f64], q: &[f64]) -> Vec<f64> {
+        let mut e = super::servo_efforts(robot, cmd, q);
+        for a in self.actuated.iter().filter(|a| a.dofs.len() > 1) {
+            let pull = a.kp * a.dofs.iter().map(|&d| cmd[d] - q[d]).sum::<f64>();
+            for &d in &a.dofs {
+                e[d] = pull;
+            }
+        }
+        e
     }
 
     fn joint_positions(&self) -> Vec<f64> {
