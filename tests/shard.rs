@@ -7,22 +7,9 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-use common::partgrasp;
+use common::{partgrasp, records_without_timings as records};
 
 const SCENARIO: &str = "scenarios/grasp20-quick.toml";
-
-/// Every record of a run directory by episode id, without the timings (`*_ms`), which no two runs share.
-fn records(dir: &Path) -> BTreeMap<String, serde_json::Value> {
-    let text = std::fs::read_to_string(dir.join("episodes.jsonl")).unwrap();
-    text.lines()
-        .map(|line| {
-            let mut r: serde_json::Value = serde_json::from_str(line).unwrap();
-            let map = r.as_object_mut().unwrap();
-            map.retain(|k, _| !k.ends_with("_ms"));
-            (map["episode_id"].as_str().unwrap().to_string(), r)
-        })
-        .collect()
-}
 
 fn run(args: &[&str], out: &Path) -> std::process::Output {
     let output = partgrasp()

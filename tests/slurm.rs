@@ -9,12 +9,11 @@
 
 mod common;
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use common::{partgrasp, root};
+use common::{partgrasp, records_without_timings as records, root};
 
 const SCENARIO: &str = "scenarios/grasp20-quick.toml";
 const TASKS: usize = 4;
@@ -259,18 +258,6 @@ fn slurm_conf(d: &Path, socket: &Path) -> String {
         ctldport = free_port(),
         dport = free_port(),
     )
-}
-
-fn records(dir: &Path) -> BTreeMap<String, serde_json::Value> {
-    let text = std::fs::read_to_string(dir.join("episodes.jsonl")).unwrap();
-    text.lines()
-        .map(|line| {
-            let mut r: serde_json::Value = serde_json::from_str(line).unwrap();
-            let map = r.as_object_mut().unwrap();
-            map.retain(|k, _| !k.ends_with("_ms"));
-            (map["episode_id"].as_str().unwrap().to_string(), r)
-        })
-        .collect()
 }
 
 #[test]

@@ -91,3 +91,19 @@ pub fn write_mjcf(dir: &Path, episode: &str) -> PathBuf {
     );
     out
 }
+
+/// Every record of a run directory's `episodes.jsonl` by episode id, without the timings (`*_ms`),
+/// which no two runs share: what "the same records" means between runs.
+pub fn records_without_timings(
+    dir: &Path,
+) -> std::collections::BTreeMap<String, serde_json::Value> {
+    let text = std::fs::read_to_string(dir.join("episodes.jsonl")).unwrap();
+    text.lines()
+        .map(|line| {
+            let mut r: serde_json::Value = serde_json::from_str(line).unwrap();
+            let map = r.as_object_mut().unwrap();
+            map.retain(|k, _| !k.ends_with("_ms"));
+            (map["episode_id"].as_str().unwrap().to_string(), r)
+        })
+        .collect()
+}
