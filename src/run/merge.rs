@@ -233,13 +233,14 @@ fn collect<'a>(
         specs.iter().map(|s| (s.episode_id.as_str(), s)).collect();
     let mut by_id: BTreeMap<String, (EpisodeRecord, &Path)> = BTreeMap::new();
     for s in shards {
-        let episodes = RunDir::open(&s.path).episodes();
+        let dir = RunDir::open(&s.path);
+        let episodes = dir.episodes();
         let bad = |message: String| Error::Merge {
             path: episodes.clone(),
             field: "episode_id".into(),
             message,
         };
-        for record in RunDir::open(&s.path).records()? {
+        for record in dir.records()? {
             let id = record.episode_id.clone();
             let Some(spec) = spec_of.get(id.as_str()) else {
                 return Err(bad(format!(

@@ -317,6 +317,12 @@ pub fn compile(scene: &Scene, robot: &Robot, settings: &PhysicsSettings) -> Resu
     body.push_str(&object_geoms);
     body.push_str("    </body>\n");
 
+    let tendons: Vec<(String, usize, usize)> = robot
+        .tendon_pairs()
+        .into_iter()
+        .map(|(leader, follower)| (format!("tendon{follower}"), leader, follower))
+        .collect();
+    let tendon_joints: Vec<usize> = tendons.iter().flat_map(|(_, l, f)| [*l, *f]).collect();
     // Robot: the kinematic tree from the base link, each body at its URDF joint origin.
     let mut tree = TreeWriter {
         robot,
@@ -327,17 +333,13 @@ pub fn compile(scene: &Scene, robot: &Robot, settings: &PhysicsSettings) -> Resu
         joint_names: &mut joint_names,
         link_bodies: &mut link_bodies,
         actuators: &mut actuators,
+        tendon_joints: &tendon_joints,
     };
     tree.link(0, &robot.world_from_base, 0);
 
-    let tendons: Vec<(String, usize, usize)> = robot
-        .tendon_pairs()
-        .into_iter()
-        .map(|(leader, follower)| (format!("tendon{follower}"), leader, follower))
-        .collect();
     let mut actuator_xml = actuator_xml(robot, &joint_names, &actuators);
     let tendon_xml = tendon_xml(robot, &joint_names, &tendons, &mut actuator_xml);
-    let equality = equality_xml(robot, &joint_names, &solref);
+    let equality = equality_xml(robot, &joint_names, &tendons, &solref);
 
     let g = settings.gravity;
     let xml = format!(
@@ -428,9 +430,14 @@ fn actuator_xml(
 }
 
 /// A joint equality per URDF mimic joint, except the tendon-driven ones.
-fn equality_xml(robot: &Robot, joint_names: &[Option<String>], solref: &str) -> String {
+fn equality_xml(
+    robot: &Robot,
+    joint_names: &[Option<String>],
+    tendons: &[(String, usize, usize)],
+    solref: &str,
+) -> String {
     let model = &robot.model;
-    let tendon_driven: Vec<usize> = robot.tendon_pairs().iter().map(|p| p.1).collect();
+    let tendon_driven: Vec<usize> = tendons.iter().map(|t| t.2).collect();
     let mut equality = String::new();
     for (ji, j) in model.joints.iter().enumerate() {
         if tendon_driven.contains(&ji) {
@@ -463,6 +470,8 @@ struct TreeWriter<'a> {
     joint_names: &'a mut [Option<String>],
     link_bodies: &'a mut [String],
     actuators: &'a mut Vec<(String, usize)>,
+    /// URDF joints on a tendon (driven by the tendon's actuator, not their own).
+    tendon_joints: &'a [usize],
 }
 
 impl TreeWriter<'_> {
@@ -498,10 +507,7 @@ impl TreeWriter<'_> {
             } else {
                 "limited=\"false\"".to_string()
             };
-            let on_tendon = robot
-                .tendon_pairs()
-                .iter()
-                .any(|&(l, f)| l == ji || f == ji);
+            let on_tendon = self.tendon_joints.contains(&ji);
             // A tendon's actuator damps the pair's sum only; each joint's own damping (the finger
             // servos' 0.05 N m s/rad, Menagerie's joint damping) damps how the pair splits.
             let damping = match robot.dexterous().filter(|_| on_tendon) {
