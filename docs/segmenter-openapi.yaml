@@ -30,8 +30,20 @@ paths:
             application/json:
               schema:
                 $ref: "#/components/schemas/Error"
+        "408":
+          description: The headers or the body did not arrive within the server's read timeout.
+          content:
+            application/json:
+              schema:
+                $ref: "#/components/schemas/Error"
+        "413":
+          description: The body or the cloud is over the server's limits (bytes, points); the body may be left unread.
+          content:
+            application/json:
+              schema:
+                $ref: "#/components/schemas/Error"
         "422":
-          description: A prompt cannot be understood (empty, names no part).
+          description: A prompt cannot be understood (empty, names no part) or cannot be served (no stored embedding and no text encoder installed).
           content:
             application/json:
               schema:
@@ -43,7 +55,7 @@ paths:
               schema:
                 $ref: "#/components/schemas/Error"
         "503":
-          description: Not ready (model loading); the client retries.
+          description: Not ready (model loading) or busy (every in-flight place taken; see Retry-After); the client retries.
           content:
             application/json:
               schema:

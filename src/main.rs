@@ -31,12 +31,28 @@ fn main() -> Result<()> {
             listen,
             max_body_mb,
             max_points,
+            workers,
+            max_inflight,
+            max_connections,
+            read_timeout_s,
+            install_encoder,
         } => {
-            let limits = partgrasp::stage::segment::remote::ServeLimits {
-                max_body_bytes: max_body_mb.saturating_mul(1 << 20),
-                max_points,
+            if !(read_timeout_s.is_finite() && read_timeout_s > 0.0 && read_timeout_s < 1e6) {
+                anyhow::bail!("--read-timeout-s: expected a number of seconds in (0, 10^6)");
+            }
+            let defaults = tools::serve::ServeConfig::default();
+            let config = tools::serve::ServeConfig {
+                limits: partgrasp::stage::segment::remote::ServeLimits {
+                    max_body_bytes: max_body_mb.saturating_mul(1 << 20),
+                    max_points,
+                },
+                workers: workers.unwrap_or(defaults.workers),
+                max_inflight,
+                max_connections,
+                read_timeout: std::time::Duration::from_secs_f64(read_timeout_s),
+                install_encoder,
             };
-            Ok(tools::serve::serve(&model, &listen, &limits)?)
+            Ok(tools::serve::serve(&model, &listen, &config)?)
         }
         Command::ValidateSensor { seed, json } => validate_sensor(seed, json),
         Command::Report { run } => report_run(&run),

@@ -270,8 +270,8 @@ struct ServeRequest {
 
 /// What one request may ask of `serve-segmenter`; beyond either it is answered 413 without being
 /// segmented. The defaults are far above what partgrasp sends (1 000–6 000 points of ~35 bytes of JSON
-/// each, docs/segmenter-protocol.md) and far below what exhausts a machine: a body's bytes are read
-/// into memory, and the model's time and memory grow with the points.
+/// each, docs/segmenter-protocol.md; 100 000 points with normals are ~8 MB) and far below what exhausts
+/// a machine: a body's bytes are read into memory, and the model's time and memory grow with the points.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ServeLimits {
     pub max_body_bytes: u64,
@@ -281,7 +281,7 @@ pub struct ServeLimits {
 impl Default for ServeLimits {
     fn default() -> Self {
         ServeLimits {
-            max_body_bytes: 64 << 20,
+            max_body_bytes: 16 << 20,
             max_points: 100_000,
         }
     }
@@ -375,6 +375,9 @@ pub fn serve_one_limited(
                 }
                 match seg.scores(&req.points, p) {
                     Ok(s) => scores.push(s),
+                    // A prompt the model has no embedding for while no encoder is installed: the
+                    // request cannot be served as asked (the server never installs while serving).
+                    Err(e @ Error::TextEncoder { .. }) => return err(422, e.to_string()),
                     Err(e) => return err(500, e.to_string()),
                 }
             }

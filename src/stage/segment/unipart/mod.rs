@@ -74,8 +74,17 @@ pub(crate) fn model_err(path: &Path, e: impl std::fmt::Display) -> Error {
 }
 
 impl NativeSegmenter {
-    /// Loads a model directory (see the module docs).
+    /// Loads a model directory (see the module docs); an unknown prompt installs the text encoder.
     pub fn load(dir: &Path) -> Result<Self> {
+        Self::load_with(dir, PromptEmbeddings::minilm)
+    }
+
+    /// [`Self::load`] for a server: an unknown prompt uses the text encoder only if it is installed.
+    pub fn load_installed_only(dir: &Path) -> Result<Self> {
+        Self::load_with(dir, PromptEmbeddings::minilm_installed_only)
+    }
+
+    fn load_with(dir: &Path, minilm: fn() -> PromptEmbeddings) -> Result<Self> {
         let config_path = dir.join("config.toml");
         let file: ModelFile = crate::base::error::read_toml(&config_path)?;
         file.model
@@ -89,7 +98,7 @@ impl NativeSegmenter {
             ));
         }
         let prompts = match file.encoder.as_str() {
-            super::text::MINILM_NAME => PromptEmbeddings::minilm(),
+            super::text::MINILM_NAME => minilm(),
             other => {
                 return Err(Error::invalid(
                     &config_path,
