@@ -137,22 +137,27 @@ pub enum Command {
         #[arg(long)]
         partial: bool,
     },
-    /// Compare a candidate run with a baseline: per object × robot, the change in success with a
-    /// two-sided Fisher exact test (Holm-corrected). Exits 1 when any regression is found.
+    /// Compare a candidate run with a baseline: per object × robot, the change in success (over the
+    /// grasp verdicts) with a two-sided Fisher exact test (Holm-corrected). Exits 1 when any regression
+    /// is found, or when the comparison is not valid (faults over --max-fault-rate in either run).
     Compare {
         /// Baseline: a run directory or its report.json.
         baseline: PathBuf,
         /// Candidate: a run directory or its report.json.
         candidate: PathBuf,
         /// Significance level after Holm's correction.
-        #[arg(long, default_value_t = 0.05)]
+        #[arg(long, default_value_t = 0.05, value_parser = fraction)]
         alpha: f64,
         /// Also a regression: a drop in success rate larger than this (0–1), significant or not.
-        #[arg(long)]
+        #[arg(long, value_parser = fraction)]
         max_drop: Option<f64>,
         /// Also a regression: a candidate success rate below this (0–1).
-        #[arg(long)]
+        #[arg(long, value_parser = fraction)]
         min_success: Option<f64>,
+        /// The comparison is not valid when faults (sim + segmenter) exceed this fraction of either
+        /// run's episodes (default: the scenario's [thresholds] max_fault_rate, else 0.02).
+        #[arg(long, value_parser = fraction)]
+        max_fault_rate: Option<f64>,
         /// Write JUnit XML here (one test case per object × robot).
         #[arg(long)]
         junit: Option<PathBuf>,
@@ -323,4 +328,12 @@ pub struct RunArgs {
     /// Print the per-object summary as JSON instead of a table.
     #[arg(long)]
     pub json: bool,
+}
+
+/// A command-line fraction: a finite number in [0, 1].
+fn fraction(text: &str) -> Result<f64, String> {
+    match text.trim().parse::<f64>() {
+        Ok(v) if (0.0..=1.0).contains(&v) => Ok(v),
+        _ => Err(format!("expected a number in [0, 1], not {text:?}")),
+    }
 }

@@ -68,6 +68,7 @@ fn main() -> Result<()> {
             alpha,
             max_drop,
             min_success,
+            max_fault_rate,
             junit,
             markdown,
             json,
@@ -78,6 +79,7 @@ fn main() -> Result<()> {
                 alpha,
                 max_drop,
                 min_success,
+                max_fault_rate,
             },
             junit.as_deref(),
             markdown.as_deref(),
@@ -162,6 +164,7 @@ fn run(args: RunArgs) -> Result<()> {
         eprintln!("warning: robot {} is not run here ({})", u.robot, u.reason);
     }
     let bar = progress_bar(args.quiet, prepared.scenario.specs.len());
+    let run_dir = prepared.dir.path.clone();
     let finished = prepared.execute(|r: &EpisodeRecord| {
         let verdict = match (r.success, r.failure) {
             (true, _) => "ok",
@@ -170,6 +173,14 @@ fn run(args: RunArgs) -> Result<()> {
         };
         bar.set_message(format!("{} {verdict}", r.episode_id));
         bar.inc(1);
+    });
+    // A run error (a full disk, an unwritable capture) stopped the run: say what is kept and how to go on.
+    let finished = finished.map_err(|e| {
+        anyhow::Error::new(e).context(format!(
+            "the run stopped; every finished episode is kept in {0}/episodes.jsonl \
+             (continue with `partgrasp run --resume {0}`)",
+            run_dir.display()
+        ))
     })?;
     bar.finish_and_clear();
     let summary = &finished.report;
@@ -272,6 +283,12 @@ fn compare_runs(
         println!("{}", serde_json::to_string_pretty(&comparison)?);
     } else {
         print!("{summary}");
+    }
+    if !comparison.is_valid() {
+        anyhow::bail!(
+            "comparison not valid, no regression judged: {}",
+            comparison.invalid.join("; ")
+        );
     }
     match comparison.regressions() {
         0 => Ok(()),

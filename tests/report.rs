@@ -144,7 +144,7 @@ fn run_scenario(
 }
 
 #[test]
-fn compare_passes_identical_runs_and_flags_a_weakened_setting() {
+fn compare_passes_identical_runs_and_calls_a_setting_that_faults_every_episode_not_valid() {
     let dir = tempfile::tempdir().unwrap();
     let base = mug_scenario(dir.path(), "base.toml", "");
     // The trap of dependencies.md: rapier's default contact softness lets the pads sink into the handle,
@@ -157,7 +157,14 @@ fn compare_passes_identical_runs_and_flags_a_weakened_setting() {
     let a = run_scenario(dir.path(), "a", &base);
     let b = run_scenario(dir.path(), "b", &base);
     let weak = run_scenario(dir.path(), "weak", &weak);
-    let same = partgrasp().arg("compare").arg(&a).arg(&b).output().unwrap();
+    // The rapier mug faults 1 of its 5 episodes (20 %): allowed here, so the comparison is valid.
+    let same = partgrasp()
+        .arg("compare")
+        .arg(&a)
+        .arg(&b)
+        .args(["--max-fault-rate", "0.2"])
+        .output()
+        .unwrap();
     assert!(
         same.status.success(),
         "{}",
@@ -169,22 +176,60 @@ fn compare_passes_identical_runs_and_flags_a_weakened_setting() {
         .arg("compare")
         .arg(a.join("report.json"))
         .arg(&weak)
-        .args(["--max-drop", "0.3", "--junit"])
+        .args(["--max-drop", "0.3", "--max-fault-rate", "0.2", "--junit"])
         .arg(&junit)
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&worse.stdout);
+    let stderr = String::from_utf8_lossy(&worse.stderr);
     assert!(!worse.status.success(), "{stdout}");
-    // 4/5 → 0/5 (every episode faulted): significant even on 5 episodes (Fisher p 0.048).
+    // Every weakened episode is a sim fault: the physics misbehaved, which is not a drop in grasping.
+    // The comparison is not valid, and no regression is claimed (it claimed 4/5 → 0/5 before).
     assert!(
-        stdout.contains("| mug |") && stdout.contains("significant drop"),
+        stdout.contains("not valid") && stdout.contains("the candidate has faults in 5 of 5"),
         "{stdout}"
     );
+    assert!(!stdout.contains("significant drop"), "{stdout}");
+    assert!(stderr.contains("comparison not valid"), "{stderr}");
     let xml = std::fs::read_to_string(&junit).unwrap();
     assert!(xml.starts_with("<?xml"));
-    assert_eq!(xml.matches("<testcase ").count(), 2, "{xml}"); // mug + overall
-    assert_eq!(xml.matches("<failure ").count(), 2, "{xml}");
+    assert_eq!(xml.matches("<testcase ").count(), 3, "{xml}"); // validity + mug + overall
+    assert_eq!(xml.matches("<error ").count(), 1, "{xml}");
+    assert_eq!(xml.matches("<skipped ").count(), 2, "{xml}");
+    assert_eq!(xml.matches("<failure ").count(), 0, "{xml}");
     assert_eq!(xml.matches("<testsuite ").count(), 1);
+}
+
+#[test]
+fn a_dead_segmenter_servers_faults_make_compare_not_valid_instead_of_regressions() {
+    // Issue 36: a server that died mid-run turned 11 of 15 episodes into segmenter_fault; the report
+    // read "grasp success 26.7 %" and compare reported 4 significant regressions.
+    let base = report_of(&[("a", 5, 5), ("b", 5, 5), ("c", 4, 5)]);
+    // a: 4 masked episodes, all held, then the server died: 1 + 5 + 5 segmenter faults.
+    let mut cand = report_of(&[("a", 4, 5), ("b", 0, 5), ("c", 0, 5)]);
+    for (o, faults) in cand.objects.iter_mut().zip([1, 5, 5]) {
+        o.segmenter_faults = faults;
+        o.failures.insert("segmenter_fault".into(), faults);
+    }
+    cand.segmenter_faults = 11;
+    let c = compare(&base, &cand, Thresholds::default());
+    assert!(!c.is_valid());
+    assert_eq!(c.regressions(), 0, "{c:#?}");
+    assert!(
+        c.invalid[0].contains("11 of 15 episodes") && c.invalid[0].contains("11 segmenter"),
+        "{:?}",
+        c.invalid
+    );
+    // Success counts only what reached a grasp verdict: a's 4 masked episodes all succeeded.
+    assert_eq!(c.objects[0].candidate, (4, 4));
+    assert_eq!(cand.objects[0].success_rate(), 1.0);
+    assert!(c.markdown().contains("**not valid**"), "{}", c.markdown());
+    // Within a threshold that allows them, the same runs are compared on their verdicts.
+    let lenient = Thresholds {
+        max_fault_rate: Some(0.8),
+        ..Default::default()
+    };
+    assert!(compare(&base, &cand, lenient).is_valid());
 }
 
 #[test]
@@ -192,6 +237,7 @@ fn scenario_thresholds_apply_unless_the_command_line_overrides_them() {
     let scenario = partgrasp::run::scenario::ScenarioThresholds {
         min_success: Some(0.9),
         max_drop: Some(0.1),
+        max_fault_rate: None,
     };
     let t = Thresholds::default().or_scenario(&scenario);
     assert_eq!((t.max_drop, t.min_success), (Some(0.1), Some(0.9)));
@@ -340,21 +386,46 @@ fn junit_xml_validates_against_the_jenkins_schema() {
         !out.status.success(),
         "a 10/10 → 0/10 collapse must be a regression"
     );
-    let check = Command::new("python3")
-        .args([
-            "-c",
-            "import sys, xmlschema; xmlschema.XMLSchema(sys.argv[1]).validate(sys.argv[2]); print('valid')",
-            &xsd,
-        ])
-        .arg(&junit)
+    let validate = |junit: &std::path::Path| {
+        let check = Command::new("python3")
+            .args([
+                "-c",
+                "import sys, xmlschema; xmlschema.XMLSchema(sys.argv[1]).validate(sys.argv[2]); print('valid')",
+                &xsd,
+            ])
+            .arg(junit)
+            .output()
+            .unwrap();
+        assert!(
+            check.status.success(),
+            "{}\n{}",
+            String::from_utf8_lossy(&check.stderr),
+            std::fs::read_to_string(junit).unwrap()
+        );
+    };
+    validate(&junit);
+    // A comparison that is not valid (faults over the threshold): an error case and skipped ones.
+    let mut faulty = report_of(&[("mug & <cup>", 0, 10), ("hammer", 9, 10)]);
+    faulty.objects[0].segmenter_faults = 10;
+    faulty.segmenter_faults = 10;
+    write(&cand, &faulty);
+    let invalid = dir.path().join("invalid.xml");
+    let out = partgrasp()
+        .arg("compare")
+        .arg(&base)
+        .arg(&cand)
+        .arg("--junit")
+        .arg(&invalid)
         .output()
         .unwrap();
     assert!(
-        check.status.success(),
-        "{}\n{}",
-        String::from_utf8_lossy(&check.stderr),
-        std::fs::read_to_string(&junit).unwrap()
+        !out.status.success(),
+        "a comparison that is not valid fails"
     );
+    assert!(std::fs::read_to_string(&invalid)
+        .unwrap()
+        .contains("type=\"invalid\""));
+    validate(&invalid);
 }
 
 /// A run of two robots reads side by side: one overall line per robot (its successes, interval and
@@ -372,8 +443,16 @@ fn a_run_of_two_robots_reports_each_robot_on_its_own_line() {
     for r in &mut second {
         r.robot = "ur5e_shadow".to_string();
         r.success = false;
-        r.failure = Some(partgrasp::stage::score::FailureReason::SimFault);
+        r.failure = Some(partgrasp::stage::score::FailureReason::Slipped);
     }
+    // One more of each as faults: counted apart, never in the success rate.
+    let mut faulted = second[..2].to_vec();
+    faulted[0].failure = Some(partgrasp::stage::score::FailureReason::SimFault);
+    faulted[1].failure = Some(partgrasp::stage::score::FailureReason::SegmenterFault);
+    for (i, r) in faulted.iter_mut().enumerate() {
+        r.episode_id = format!("{}-fault{i}", r.episode_id);
+    }
+    second.extend(faulted);
     records.extend(second);
     let report = Report::new(&records);
     let first_ok = records[..n].iter().filter(|r| r.success).count();
@@ -386,9 +465,10 @@ fn a_run_of_two_robots_reports_each_robot_on_its_own_line() {
     );
     assert_eq!(
         (shadow.robot.as_str(), shadow.episodes, shadow.successes),
-        ("ur5e_shadow", n, 0)
+        ("ur5e_shadow", n + 2, 0)
     );
-    assert_eq!(shadow.sim_faults, n);
+    assert_eq!((shadow.sim_faults, shadow.segmenter_faults), (1, 1));
+    assert_eq!(shadow.verdicts(), n);
     assert_eq!(report.successes, first_ok);
     assert!(
         report.table().contains(&franka.line()),
@@ -398,12 +478,14 @@ fn a_run_of_two_robots_reports_each_robot_on_its_own_line() {
     assert!(report.table().contains(&shadow.line()));
     let md = report.markdown();
     assert!(
-        md.contains(&format!("| ur5e_shadow | {n} | 0/{n} (0.0 %)")),
+        md.contains(&format!("| ur5e_shadow | {} | 0/{n} (0.0 %)", n + 2))
+            && md.contains("| 2 (sim 1, seg 1) |"),
         "{md}"
     );
     let html = partgrasp::output::report::html::page(&report, &records);
     assert!(html.contains(&format!(
-        "<td>ur5e_shadow</td><td>{n}</td><td>0/{n} (0.0 %)</td>"
+        "<td>ur5e_shadow</td><td>{}</td><td>0/{n} (0.0 %)</td>",
+        n + 2
     )));
     // One robot: no per-robot lines.
     let one = Report::new(&records[..n]);

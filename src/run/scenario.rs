@@ -189,6 +189,7 @@ fn check_file(path: &Path, file: &ScenarioFile) -> Result<()> {
     for (field, v) in [
         ("thresholds.min_success", file.thresholds.min_success),
         ("thresholds.max_drop", file.thresholds.max_drop),
+        ("thresholds.max_fault_rate", file.thresholds.max_fault_rate),
     ] {
         if v.is_some_and(|v| !(0.0..=1.0).contains(&v)) {
             return Err(Error::invalid(path, field, "a fraction between 0 and 1"));

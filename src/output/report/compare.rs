@@ -4,6 +4,11 @@
 //! under `min_success` is a regression. Output: a Markdown summary fit for a pull-request comment and
 //! JUnit XML (one test case per object × robot) for CI systems.
 //!
+//! Success is counted over the episodes that reached a grasp verdict; faults (sim, segmenter) are the
+//! run's, not the grasp's. A run with faults in more than `max_fault_rate` of its episodes cannot be
+//! compared at all: a dead segmenter server would otherwise read as a collapse of grasping. Such a
+//! comparison is reported *not valid*, with no regression judged.
+//!
 //! Fisher's test and Holm's step-down are a few lines each; the statistics crates we know (`statrs`)
 //! offer distributions but neither test.
 
@@ -22,6 +27,9 @@ pub struct Thresholds {
     pub max_drop: Option<f64>,
     /// A candidate success rate below this is a regression.
     pub min_success: Option<f64>,
+    /// Faults (sim + segmenter) in more than this fraction of either run's episodes make the
+    /// comparison not valid (`None`: the scenario's, else [`super::DEFAULT_MAX_FAULT_RATE`]).
+    pub max_fault_rate: Option<f64>,
 }
 
 impl Thresholds {
@@ -31,6 +39,7 @@ impl Thresholds {
             alpha: self.alpha,
             max_drop: self.max_drop.or(scenario.max_drop),
             min_success: self.min_success.or(scenario.min_success),
+            max_fault_rate: self.max_fault_rate.or(scenario.max_fault_rate),
         }
     }
 }
@@ -41,6 +50,7 @@ impl Default for Thresholds {
             alpha: 0.05,
             max_drop: None,
             min_success: None,
+            max_fault_rate: None,
         }
     }
 }
@@ -69,9 +79,16 @@ pub struct Comparison {
     pub overall: Change,
     /// Objects present in only one of the two runs.
     pub unmatched: Vec<String>,
+    /// Why the comparison is not valid (faults over the threshold); empty when it is.
+    pub invalid: Vec<String>,
 }
 
 impl Comparison {
+    pub fn is_valid(&self) -> bool {
+        self.invalid.is_empty()
+    }
+
+    /// Regressions judged (none when the comparison is not valid).
     pub fn regressions(&self) -> usize {
         self.objects
             .iter()
@@ -161,8 +178,30 @@ fn judge(c: &mut Change, t: &Thresholds) {
     };
 }
 
+/// Why `report` (the `which` run) cannot be compared: its faults are over `max` of its episodes.
+fn fault_excess(which: &str, report: &Report, max: f64) -> Option<String> {
+    let faults = report.sim_faults + report.segmenter_faults;
+    (report.fault_rate() > max + 1e-12).then(|| {
+        format!(
+            "the {which} has faults in {faults} of {} episodes ({:.1} %: {} sim, {} segmenter), over max_fault_rate {:.1} %",
+            report.episodes,
+            100.0 * report.fault_rate(),
+            report.sim_faults,
+            report.segmenter_faults,
+            100.0 * max
+        )
+    })
+}
+
 /// Compares two reports.
 pub fn compare(baseline: &Report, candidate: &Report, thresholds: Thresholds) -> Comparison {
+    let max_faults = thresholds
+        .max_fault_rate
+        .unwrap_or(super::DEFAULT_MAX_FAULT_RATE);
+    let invalid: Vec<String> = [("baseline", baseline), ("candidate", candidate)]
+        .into_iter()
+        .filter_map(|(which, r)| fault_excess(which, r, max_faults))
+        .collect();
     let key = |o: &ObjectSummary| (o.object.clone(), o.robot.clone(), o.engine);
     let mut objects = Vec::new();
     let mut unmatched = Vec::new();
@@ -171,8 +210,8 @@ pub fn compare(baseline: &Report, candidate: &Report, thresholds: Thresholds) ->
             Some(c) => objects.push(change(
                 &b.object,
                 &b.robot_label(),
-                (b.successes, b.episodes),
-                (c.successes, c.episodes),
+                (b.successes, b.verdicts()),
+                (c.successes, c.verdicts()),
             )),
             None => unmatched.push(format!(
                 "{} × {} (baseline only)",
@@ -191,22 +230,31 @@ pub fn compare(baseline: &Report, candidate: &Report, thresholds: Thresholds) ->
         }
     }
     let adjusted = holm(&objects.iter().map(|c| c.p).collect::<Vec<_>>());
+    let valid = invalid.is_empty();
     for (c, p) in objects.iter_mut().zip(adjusted) {
         c.p_adjusted = p;
-        judge(c, &thresholds);
+        if valid {
+            judge(c, &thresholds);
+        }
     }
     let mut overall = change(
         "overall",
         "all",
-        (baseline.successes, baseline.episodes),
-        (candidate.successes, candidate.episodes),
+        (baseline.successes, baseline.verdicts()),
+        (candidate.successes, candidate.verdicts()),
     );
-    judge(&mut overall, &thresholds);
+    if valid {
+        judge(&mut overall, &thresholds);
+    }
     Comparison {
-        thresholds,
+        thresholds: Thresholds {
+            max_fault_rate: Some(max_faults),
+            ..thresholds
+        },
         objects,
         overall,
         unmatched,
+        invalid,
     }
 }
 
@@ -214,11 +262,16 @@ impl Comparison {
     /// A Markdown summary for a pull-request comment.
     pub fn markdown(&self) -> String {
         let mut s = String::new();
-        let verdict = match self.regressions() {
-            0 => "no regression".to_string(),
-            n => format!("**{n} regression(s)**"),
+        let verdict = match (self.is_valid(), self.regressions()) {
+            (false, _) => "**not valid** (too many faults; no regression judged)".to_string(),
+            (true, 0) => "no regression".to_string(),
+            (true, n) => format!("**{n} regression(s)**"),
         };
         let _ = writeln!(s, "### partgrasp compare: {verdict}\n");
+        for why in &self.invalid {
+            let _ = writeln!(s, "> Not valid: {why}.\n");
+        }
+        let judged = if self.is_valid() { "ok" } else { "not judged" };
         let _ = writeln!(
             s,
             "| object | robot | baseline | candidate | change | p (Fisher) | p (Holm) | verdict |"
@@ -237,7 +290,7 @@ impl Comparison {
                 100.0 * c.delta,
                 c.p,
                 c.p_adjusted,
-                c.regression.as_deref().unwrap_or("ok")
+                c.regression.as_deref().unwrap_or(judged)
             );
         }
         if !self.unmatched.is_empty() {
@@ -251,17 +304,32 @@ impl Comparison {
         let esc = super::escape_xml;
         let cases: Vec<&Change> = self.objects.iter().chain([&self.overall]).collect();
         let failures = cases.iter().filter(|c| c.regression.is_some()).count();
+        // The run's validity is a test case of its own: an error (not a failure) when faults are over
+        // the threshold, and the grasp cases are then skipped, not passed.
+        let errors = usize::from(!self.is_valid());
+        let skipped = if self.is_valid() { 0 } else { cases.len() };
+        let tests = cases.len() + 1;
         let mut s = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
         let _ = writeln!(
             s,
-            "<testsuites name=\"partgrasp compare\" tests=\"{}\" failures=\"{failures}\">",
-            cases.len()
+            "<testsuites name=\"partgrasp compare\" tests=\"{tests}\" failures=\"{failures}\" errors=\"{errors}\">"
         );
         let _ = writeln!(
             s,
-            "  <testsuite name=\"{}\" tests=\"{}\" failures=\"{failures}\" errors=\"0\" skipped=\"0\">",
-            esc(suite),
-            cases.len()
+            "  <testsuite name=\"{}\" tests=\"{tests}\" failures=\"{failures}\" errors=\"{errors}\" skipped=\"{skipped}\">",
+            esc(suite)
+        );
+        let validity = match self.invalid.as_slice() {
+            [] => "<system-out>faults within max_fault_rate</system-out>".to_string(),
+            why => format!(
+                "<error message=\"{}\" type=\"invalid\"/>",
+                esc(&why.join("; "))
+            ),
+        };
+        let _ = writeln!(
+            s,
+            "    <testcase classname=\"{}\" name=\"run validity (faults)\" time=\"0\">{validity}</testcase>",
+            esc(suite)
         );
         for c in cases {
             let name = esc(&format!("{} × {}", c.object, c.robot));
@@ -276,6 +344,14 @@ impl Comparison {
                 c.p_adjusted
             );
             match &c.regression {
+                None if !self.is_valid() => {
+                    let _ = writeln!(
+                        s,
+                        "    <testcase classname=\"{}\" name=\"{name}\" time=\"0\"><skipped message=\"not valid: too many faults\"/><system-out>{}</system-out></testcase>",
+                        esc(suite),
+                        esc(&detail)
+                    );
+                }
                 None => {
                     let _ = writeln!(
                         s,

@@ -216,7 +216,7 @@ pub fn page(report: &Report, records: &[EpisodeRecord]) -> String {
     if report.robots.len() > 1 {
         s.push_str(
             "<table><tr><th>robot</th><th>episodes</th><th>success</th><th>95 % interval</th>\
-             <th>seg IoU</th><th>seg acc@0.5</th><th>sim faults</th></tr>",
+             <th>seg IoU</th><th>seg acc@0.5</th><th>faults</th></tr>",
         );
         for r in &report.robots {
             let _ = write!(
@@ -231,7 +231,7 @@ pub fn page(report: &Report, records: &[EpisodeRecord]) -> String {
     }
     s.push_str(
         "<table><tr><th>object</th><th>part</th><th>robot</th><th>episodes</th><th>success</th>\
-         <th>95 % interval</th><th>seg IoU</th><th>seg acc@0.5</th><th>sim faults</th><th>failures</th></tr>",
+         <th>95 % interval</th><th>seg IoU</th><th>seg acc@0.5</th><th>faults</th><th>failures</th></tr>",
     );
     for o in &report.objects {
         let _ = write!(

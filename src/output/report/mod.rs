@@ -55,10 +55,13 @@ pub struct ObjectSummary {
     /// Episodes whose physics crossed an invariant bound (scored `sim_fault`, neither success nor
     /// a grasp failure).
     pub sim_faults: usize,
+    /// Episodes whose segmenter failed (`segmenter_fault`: a dead server, a malformed answer).
+    #[serde(default)]
+    pub segmenter_faults: usize,
     pub mean_seg_iou: Option<f64>,
     /// Fraction of episodes whose segmentation IoU is ≥ 0.5 (of those with an IoU).
     pub seg_accuracy: Option<f64>,
-    /// Wilson 95 % interval of the success rate.
+    /// Wilson 95 % interval of the success rate (over the grasp verdicts).
     pub success_interval: (f64, f64),
     pub failures: BTreeMap<String, usize>,
 }
@@ -73,19 +76,25 @@ impl ObjectSummary {
         robot_label(&self.robot, self.engine, self.show_engine)
     }
 
-    pub fn success_rate(&self) -> f64 {
-        self.successes as f64 / self.episodes.max(1) as f64
+    /// Episodes that reached a grasp verdict (success or a grasp failure): all but the faults.
+    pub fn verdicts(&self) -> usize {
+        verdicts(self.episodes, self.sim_faults, self.segmenter_faults)
     }
 
-    /// Its success, interval, seg IoU, seg accuracy and sim-fault cells ([`outcome_cells`]).
+    /// Successes over the grasp verdicts (faults are the run's, not the grasp's).
+    pub fn success_rate(&self) -> f64 {
+        self.successes as f64 / self.verdicts().max(1) as f64
+    }
+
+    /// Its success, interval, seg IoU, seg accuracy and fault cells ([`outcome_cells`]).
     pub(crate) fn cells(&self) -> [String; 5] {
         outcome_cells(
             self.successes,
-            self.episodes,
+            self.verdicts(),
             self.success_interval,
             self.mean_seg_iou,
             self.seg_accuracy,
-            self.sim_faults,
+            (self.sim_faults, self.segmenter_faults),
         )
     }
 
@@ -109,66 +118,90 @@ pub struct RobotSummary {
     pub robot: String,
     pub episodes: usize,
     pub successes: usize,
-    /// Wilson 95 % interval of the success rate.
+    /// Wilson 95 % interval of the success rate (over the grasp verdicts).
     pub success_interval: (f64, f64),
     pub sim_faults: usize,
+    #[serde(default)]
+    pub segmenter_faults: usize,
     pub mean_seg_iou: Option<f64>,
     pub seg_accuracy: Option<f64>,
 }
 
 impl RobotSummary {
-    pub fn success_rate(&self) -> f64 {
-        self.successes as f64 / self.episodes.max(1) as f64
+    /// Episodes that reached a grasp verdict (success or a grasp failure): all but the faults.
+    pub fn verdicts(&self) -> usize {
+        verdicts(self.episodes, self.sim_faults, self.segmenter_faults)
     }
 
-    /// Its success, interval, seg IoU, seg accuracy and sim-fault cells ([`outcome_cells`]).
+    /// Successes over the grasp verdicts (faults are the run's, not the grasp's).
+    pub fn success_rate(&self) -> f64 {
+        self.successes as f64 / self.verdicts().max(1) as f64
+    }
+
+    /// Its success, interval, seg IoU, seg accuracy and fault cells ([`outcome_cells`]).
     pub(crate) fn cells(&self) -> [String; 5] {
         outcome_cells(
             self.successes,
-            self.episodes,
+            self.verdicts(),
             self.success_interval,
             self.mean_seg_iou,
             self.seg_accuracy,
-            self.sim_faults,
+            (self.sim_faults, self.segmenter_faults),
         )
     }
 
-    /// "robot: k/n (x %, 95 % interval a–b %), sim faults m, seg IoU v".
+    /// "robot: k/n (x %, 95 % interval a–b %), faults m, seg IoU v" (n: the grasp verdicts).
     pub fn line(&self) -> String {
         format!(
-            "{}: {}/{} ({:.1} %, 95 % interval {:.1}–{:.1} %), sim faults {}, mean seg IoU {}",
+            "{}: {}/{} ({:.1} %, 95 % interval {:.1}–{:.1} %), faults {}, mean seg IoU {}",
             self.robot,
             self.successes,
-            self.episodes,
+            self.verdicts(),
             100.0 * self.success_rate(),
             100.0 * self.success_interval.0,
             100.0 * self.success_interval.1,
-            self.sim_faults,
+            fault_cell(self.sim_faults, self.segmenter_faults),
             self.mean_seg_iou
                 .map_or("-".to_string(), |v| format!("{v:.3}"))
         )
     }
 }
 
+/// Episodes that reached a grasp verdict: all but the sim and segmenter faults.
+fn verdicts(episodes: usize, sim_faults: usize, segmenter_faults: usize) -> usize {
+    episodes.saturating_sub(sim_faults + segmenter_faults)
+}
+
+/// "0", or "3 (sim 1, seg 2)".
+pub(crate) fn fault_cell(sim: usize, seg: usize) -> String {
+    match (sim, seg) {
+        (0, 0) => "0".to_string(),
+        (s, 0) => format!("{s} (sim)"),
+        (0, g) => format!("{g} (seg)"),
+        (s, g) => format!("{} (sim {s}, seg {g})", s + g),
+    }
+}
+
 /// The cells a table row of successes shares after its labels and episode count: success as
-/// "k/n (x %)", its 95 % interval, mean seg IoU, seg accuracy@0.5 and sim faults.
+/// "k/v (x %)" over the `verdicts`, its 95 % interval, mean seg IoU, seg accuracy@0.5 and the faults
+/// (sim, segmenter), which the success leaves out.
 pub(crate) fn outcome_cells(
     successes: usize,
-    episodes: usize,
+    verdicts: usize,
     interval: (f64, f64),
     mean_seg_iou: Option<f64>,
     seg_accuracy: Option<f64>,
-    sim_faults: usize,
+    (sim_faults, segmenter_faults): (usize, usize),
 ) -> [String; 5] {
     [
         format!(
-            "{successes}/{episodes} ({:.1} %)",
-            100.0 * successes as f64 / episodes.max(1) as f64
+            "{successes}/{verdicts} ({:.1} %)",
+            100.0 * successes as f64 / verdicts.max(1) as f64
         ),
         format!("{:.1}–{:.1} %", 100.0 * interval.0, 100.0 * interval.1),
         mean_seg_iou.map_or("-".to_string(), |v| format!("{v:.3}")),
         seg_accuracy.map_or("-".to_string(), |v| format!("{:.0} %", 100.0 * v)),
-        sim_faults.to_string(),
+        fault_cell(sim_faults, segmenter_faults),
     ]
 }
 
@@ -188,12 +221,17 @@ pub fn summarize_robots(records: &[EpisodeRecord]) -> Vec<RobotSummary> {
         .map(|(robot, rs)| {
             let ious: Vec<f64> = rs.iter().filter_map(|r| r.seg_iou).collect();
             let successes = rs.iter().filter(|r| r.success).count();
+            let (sim_faults, segmenter_faults) = count_faults(rs.iter().copied());
             RobotSummary {
                 robot,
                 episodes: rs.len(),
                 successes,
-                success_interval: wilson_interval(successes, rs.len()),
-                sim_faults: count_sim_faults(rs.iter().copied()),
+                success_interval: wilson_interval(
+                    successes,
+                    verdicts(rs.len(), sim_faults, segmenter_faults),
+                ),
+                sim_faults,
+                segmenter_faults,
                 mean_seg_iou: mean(&ious),
                 seg_accuracy: seg_accuracy(&ious),
             }
@@ -223,11 +261,16 @@ fn mean(values: &[f64]) -> Option<f64> {
     (!values.is_empty()).then(|| values.iter().sum::<f64>() / values.len() as f64)
 }
 
-fn count_sim_faults<'a>(records: impl IntoIterator<Item = &'a EpisodeRecord>) -> usize {
+/// (sim faults, segmenter faults) among `records`.
+fn count_faults<'a>(records: impl IntoIterator<Item = &'a EpisodeRecord>) -> (usize, usize) {
+    use crate::stage::score::FailureReason;
     records
         .into_iter()
-        .filter(|r| r.failure == Some(crate::stage::score::FailureReason::SimFault))
-        .count()
+        .fold((0, 0), |(sim, seg), r| match r.failure {
+            Some(FailureReason::SimFault) => (sim + 1, seg),
+            Some(FailureReason::SegmenterFault) => (sim, seg + 1),
+            _ => (sim, seg),
+        })
 }
 
 /// Groups records by (object, robot, engine), in name order.
@@ -253,13 +296,18 @@ pub fn summarize(records: &[EpisodeRecord]) -> Vec<ObjectSummary> {
                 }
             }
             let successes = rs.iter().filter(|r| r.success).count();
+            let (sim_faults, segmenter_faults) = count_faults(rs.iter().copied());
             ObjectSummary {
                 part: rs[0].part.clone(),
                 episodes: rs.len(),
                 successes,
-                success_interval: wilson_interval(successes, rs.len()),
+                success_interval: wilson_interval(
+                    successes,
+                    verdicts(rs.len(), sim_faults, segmenter_faults),
+                ),
                 seg_accuracy: seg_accuracy(&ious),
-                sim_faults: count_sim_faults(rs.iter().copied()),
+                sim_faults,
+                segmenter_faults,
                 mean_seg_iou: mean(&ious),
                 failures,
                 object,
@@ -277,14 +325,23 @@ fn seg_accuracy(ious: &[f64]) -> Option<f64> {
 }
 
 /// `[thresholds]`: what `partgrasp compare` holds a candidate run of this scenario to, besides
-/// significance: a success rate of at least `min_success`, and no object × robot dropping more than
-/// `max_drop` (both fractions, 0–1).
+/// significance: a success rate of at least `min_success`, no object × robot dropping more than
+/// `max_drop`, and faults (sim + segmenter) in at most `max_fault_rate` of the episodes of either run
+/// for the comparison to be valid at all (all fractions, 0–1).
 #[derive(Debug, Clone, Copy, Default, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ScenarioThresholds {
     pub min_success: Option<f64>,
     pub max_drop: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_fault_rate: Option<f64>,
 }
+
+/// Faults (sim + segmenter) in more than this fraction of a run's episodes make a comparison invalid
+/// unless `[thresholds] max_fault_rate` or `compare --max-fault-rate` says otherwise. A healthy run has
+/// next to none (grasp20 on MuJoCo: 0–2 sim faults in 400 episodes, no segmenter fault), so 2 % is
+/// several times what the physics alone produces, and far below a dead server's share.
+pub const DEFAULT_MAX_FAULT_RATE: f64 = 0.02;
 
 /// A robot a scenario asks for that is not simulated yet.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -302,6 +359,9 @@ pub struct Report {
     pub success_rate: f64,
     pub success_interval: (f64, f64),
     pub sim_faults: usize,
+    /// Episodes scored `segmenter_fault`; with the sim faults, left out of the success rate.
+    #[serde(default)]
+    pub segmenter_faults: usize,
     pub mean_seg_iou: Option<f64>,
     pub seg_accuracy: Option<f64>,
     /// The overall numbers as the paper states them.
@@ -333,18 +393,28 @@ impl Report {
         let ok = records.iter().filter(|r| r.success).count();
         let ious: Vec<f64> = records.iter().filter_map(|r| r.seg_iou).collect();
         let accuracy = seg_accuracy(&ious);
-        let rate = ok as f64 / n.max(1) as f64;
+        let (sim_faults, segmenter_faults) = count_faults(records);
+        let judged = verdicts(n, sim_faults, segmenter_faults);
+        let rate = ok as f64 / judged.max(1) as f64;
+        let faults = match sim_faults + segmenter_faults {
+            0 => String::new(),
+            f => format!(
+                "; faults {f} of {n} episodes ({:.1} %, not counted)",
+                100.0 * f as f64 / n.max(1) as f64
+            ),
+        };
         Report {
             scenario: records.first().map_or(String::new(), |r| r.scenario.clone()),
             episodes: n,
             successes: ok,
             success_rate: rate,
-            success_interval: wilson_interval(ok, n),
-            sim_faults: count_sim_faults(records),
+            success_interval: wilson_interval(ok, judged),
+            sim_faults,
+            segmenter_faults,
             mean_seg_iou: mean(&ious),
             seg_accuracy: accuracy,
             headline: format!(
-                "part segmentation accuracy {} (paper: {:.1} %), grasp success {:.1} % (paper: {:.1} %)",
+                "part segmentation accuracy {} (paper: {:.1} %), grasp success {:.1} % (paper: {:.1} %){faults}",
                 accuracy.map_or("-".to_string(), |a| format!("{:.1} %", 100.0 * a)),
                 100.0 * PAPER_SEGMENTATION_ACCURACY,
                 100.0 * rate,
@@ -358,6 +428,16 @@ impl Report {
             timings: timings::Timings::new(records),
             missing_episodes: Vec::new(),
         }
+    }
+
+    /// Episodes that reached a grasp verdict: all but the faults.
+    pub fn verdicts(&self) -> usize {
+        verdicts(self.episodes, self.sim_faults, self.segmenter_faults)
+    }
+
+    /// Faults (sim + segmenter) as a fraction of the episodes.
+    pub fn fault_rate(&self) -> f64 {
+        (self.sim_faults + self.segmenter_faults) as f64 / self.episodes.max(1) as f64
     }
 
     /// The same report, with the wall clock of the run that produced `records`.
@@ -392,14 +472,39 @@ impl Report {
         self
     }
 
-    /// "Not run: robot (reason)" lines, one per unavailable robot, and a line naming the episodes a
-    /// partial merge lacks.
+    /// A warning when faults (sim + segmenter) are over the scenario's `max_fault_rate` (else
+    /// [`DEFAULT_MAX_FAULT_RATE`]): the success rate then covers only part of the run, and `compare`
+    /// will not judge it.
+    pub fn fault_warning(&self) -> Option<String> {
+        let max = self
+            .thresholds
+            .max_fault_rate
+            .unwrap_or(DEFAULT_MAX_FAULT_RATE);
+        (self.fault_rate() > max + 1e-12).then(|| {
+            format!(
+                "WARNING: faults in {} of {} episodes ({:.1} %: {} sim, {} segmenter), over \
+                 max_fault_rate {:.1} %: the success rate covers only the {} episodes that reached a \
+                 grasp verdict, and compare will call this run not valid",
+                self.sim_faults + self.segmenter_faults,
+                self.episodes,
+                100.0 * self.fault_rate(),
+                self.sim_faults,
+                self.segmenter_faults,
+                100.0 * max,
+                self.verdicts()
+            )
+        })
+    }
+
+    /// Lines that qualify the numbers: the fault warning, "Not run: robot (reason)" per unavailable
+    /// robot, and the episodes a partial merge lacks.
     pub fn not_run_lines(&self) -> Vec<String> {
-        let mut lines: Vec<String> = self
-            .unavailable_robots
-            .iter()
-            .map(|u| format!("Not run: robot {} ({})", u.robot, u.reason))
-            .collect();
+        let mut lines: Vec<String> = self.fault_warning().into_iter().collect();
+        lines.extend(
+            self.unavailable_robots
+                .iter()
+                .map(|u| format!("Not run: robot {} ({})", u.robot, u.reason)),
+        );
         if !self.missing_episodes.is_empty() {
             lines.push(format!(
                 "Missing: {} episode{} of the scenario, not in any merged shard: {}",
@@ -427,7 +532,7 @@ impl Report {
         let _ = writeln!(
             s,
             "{:<16} {:<10} {:<23} {:>8} {:>9} {:>8} {:>10}  failures",
-            "object", "part", "robot", "episodes", "success", "seg IoU", "sim faults"
+            "object", "part", "robot", "episodes", "success", "seg IoU", "faults"
         );
         for r in &self.objects {
             let _ = writeln!(
@@ -440,18 +545,19 @@ impl Report {
                 100.0 * r.success_rate(),
                 r.mean_seg_iou
                     .map_or("-".to_string(), |v| format!("{v:.3}")),
-                r.sim_faults,
+                r.sim_faults + r.segmenter_faults,
                 r.failure_list(":", " ")
             );
         }
         let _ = writeln!(
             s,
-            "overall: {}/{} grasps succeeded ({:.1}%), mean seg IoU {}",
+            "overall: {}/{} grasps succeeded ({:.1}%), mean seg IoU {}{}",
             self.successes,
-            self.episodes,
+            self.verdicts(),
             100.0 * self.success_rate,
             self.mean_seg_iou
-                .map_or("-".to_string(), |v| format!("{v:.3}"))
+                .map_or("-".to_string(), |v| format!("{v:.3}")),
+            self.fault_note()
         );
         if self.robots.len() > 1 {
             for r in &self.robots {
@@ -467,16 +573,38 @@ impl Report {
         s
     }
 
-    /// "k/n episodes succeeded (…, 95 % interval …); sim faults: m." for the Markdown and HTML pages.
+    /// "; faults: … of n episodes (x %), not counted in the success rate" (empty without faults).
+    fn fault_note(&self) -> String {
+        if self.sim_faults + self.segmenter_faults == 0 {
+            return String::new();
+        }
+        format!(
+            "; faults: {} sim, {} segmenter, of {} episodes ({:.1} %), not counted in the success rate",
+            self.sim_faults,
+            self.segmenter_faults,
+            self.episodes,
+            100.0 * self.fault_rate()
+        )
+    }
+
+    /// "k/v grasp verdicts succeeded (…, 95 % interval …); faults: …" for the Markdown and HTML pages.
     pub fn outcome_line(&self) -> String {
         format!(
-            "{}/{} episodes succeeded ({:.1} %, 95 % interval {:.1}–{:.1} %); sim faults: {}.",
+            "{}/{} grasp verdicts succeeded ({:.1} %, 95 % interval {:.1}–{:.1} %); faults: {}{}.",
             self.successes,
-            self.episodes,
+            self.verdicts(),
             100.0 * self.success_rate,
             100.0 * self.success_interval.0,
             100.0 * self.success_interval.1,
-            self.sim_faults
+            fault_cell(self.sim_faults, self.segmenter_faults),
+            match self.sim_faults + self.segmenter_faults {
+                0 => String::new(),
+                f => format!(
+                    " of {} episodes ({:.1} %), not counted in the success rate",
+                    self.episodes,
+                    100.0 * f as f64 / self.episodes.max(1) as f64
+                ),
+            }
         )
     }
 
@@ -492,7 +620,7 @@ impl Report {
         if self.robots.len() > 1 {
             let _ = writeln!(
                 s,
-                "| robot | episodes | success | 95 % interval | seg IoU | seg acc@0.5 | sim faults |"
+                "| robot | episodes | success | 95 % interval | seg IoU | seg acc@0.5 | faults |"
             );
             let _ = writeln!(s, "|---|---|---|---|---|---|---|");
             for r in &self.robots {
@@ -508,7 +636,7 @@ impl Report {
         }
         let _ = writeln!(
             s,
-            "| object | part | robot | episodes | success | 95 % interval | seg IoU | seg acc@0.5 | sim faults | failures |"
+            "| object | part | robot | episodes | success | 95 % interval | seg IoU | seg acc@0.5 | faults | failures |"
         );
         let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|");
         for o in &self.objects {
