@@ -211,7 +211,7 @@ fn object_with_bad_shape_names_part_and_shape() {
         "{OBJECT_HEAD}[[parts]]\nname = \"a\"\nmass = 0.1\nshapes = [{{ type = \"sphere\", radius = -0.01 }}]\n"
     ));
     assert!(
-        matches!(&err, Error::InvalidField { field, .. } if field == "parts[0].shapes[0]"),
+        matches!(&err, Error::InvalidField { field, .. } if field == "parts[0].shapes[0].radius"),
         "{err:?}"
     );
     assert!(err.to_string().contains("thing.toml"));
@@ -438,4 +438,27 @@ fn scenario_entries_listed_twice_are_refused_naming_the_second() {
         );
         assert!(msg.contains("listed twice"), "{msg}");
     }
+}
+
+/// Settings built in code, not read from a file, are held to the same ranges when an episode starts:
+/// a hold of 10⁹ s hung the run before.
+#[test]
+fn settings_built_in_code_are_checked_when_the_episodes_start() {
+    let mut s =
+        partgrasp::run::scenario::Scenario::load(&common::root().join("scenarios/smoke.toml"))
+            .unwrap();
+    s.settings.motion.hold = 1e9;
+    let dir = tempfile::tempdir().unwrap();
+    let e = s
+        .run(&dir.path().join("episodes.jsonl"), |_| {})
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("motion.hold") && e.contains("[0, 60]"), "{e}");
+    let mut bad = partgrasp::episode::EpisodeSettings::default();
+    bad.physics.dt = f64::NAN;
+    let e = bad.check().unwrap_err().to_string();
+    assert!(e.contains("physics.dt"), "{e}");
+    assert!(partgrasp::episode::EpisodeSettings::default()
+        .check()
+        .is_ok());
 }

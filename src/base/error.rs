@@ -151,9 +151,56 @@ pub(crate) fn read_text(path: &std::path::Path) -> Result<String> {
     })
 }
 
+/// Reads an input file (TOML, URDF) as [`read_text`] does, refusing one over
+/// [`super::bounds::MAX_TEXT_BYTES`] before reading it.
+pub(crate) fn read_input(path: &std::path::Path) -> Result<String> {
+    let len = std::fs::metadata(path)
+        .map_err(|source| Error::Io {
+            path: path.to_path_buf(),
+            source,
+        })?
+        .len();
+    if len > super::bounds::MAX_TEXT_BYTES {
+        return Err(Error::invalid(
+            path,
+            "(file)",
+            format!(
+                "an input file of at most {} MiB, not {len} bytes",
+                super::bounds::MAX_TEXT_BYTES >> 20
+            ),
+        ));
+    }
+    read_text(path)
+}
+
+/// [`read_toml`], with every number of the file held to `rules` first ([`super::bounds`]).
+pub(crate) fn read_toml_bounded<T: serde::de::DeserializeOwned>(
+    path: &std::path::Path,
+    rules: &[super::bounds::Rule],
+) -> Result<T> {
+    parse_toml_bounded(path, &read_input(path)?, &[("", rules)])
+}
+
+/// [`read_toml_bounded`] of text already read from `path`.
+pub fn parse_toml_bounded<T: serde::de::DeserializeOwned>(
+    path: &std::path::Path,
+    text: &str,
+    sections: &super::bounds::Sections,
+) -> Result<T> {
+    let toml_err = |e: toml::de::Error| Error::Toml {
+        path: path.to_path_buf(),
+        message: e.to_string().trim_end().to_string(),
+    };
+    // The bounds first: they name the field and its range (`seed = -1` as a u64 would only say
+    // "expected u64" with a line); the typed parse then names unknown keys and wrong types.
+    let doc: toml::Value = toml::from_str(text).map_err(toml_err)?;
+    super::bounds::check_sections(path, &doc, sections)?;
+    toml::from_str(text).map_err(toml_err)
+}
+
 /// Parses a TOML file into `T`; the error names the file and (from `toml`) the offending key and line.
 pub(crate) fn read_toml<T: serde::de::DeserializeOwned>(path: &std::path::Path) -> Result<T> {
-    let text = read_text(path)?;
+    let text = read_input(path)?;
     toml::from_str(&text).map_err(|e| Error::Toml {
         path: path.to_path_buf(),
         message: e.to_string().trim_end().to_string(),

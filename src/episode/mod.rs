@@ -3,6 +3,7 @@
 //! (approach, close, lift, hold) → score. Data flows one way; ground truth reaches only the oracle and
 //! scoring.
 
+pub mod bounds;
 mod execute;
 mod perceive;
 mod record;
@@ -83,6 +84,19 @@ pub struct EpisodeSettings {
     pub invariants: InvariantBounds,
     /// The HTTP segmenter's address and limits (`segmenter = "remote"`).
     pub remote_segmenter: crate::stage::segment::remote::RemoteSettings,
+}
+
+impl EpisodeSettings {
+    /// Every number against its range ([`bounds::SETTINGS_RULES`]), as for a scenario's
+    /// `[settings.*]`; the error names the field (`physics.dt`).
+    pub fn check(&self) -> Result<()> {
+        let path = std::path::Path::new("EpisodeSettings");
+        let doc = toml::Value::try_from(self).map_err(|e| crate::base::error::Error::Toml {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        crate::base::bounds::check_document(path, &doc, bounds::SETTINGS_RULES)
+    }
 }
 
 /// What a run hands its episodes besides their configuration: the loaded models and where captures
@@ -214,6 +228,8 @@ impl Episode<'_> {
     /// only reads state, so the record is the same either way); with a `leader`, skips perception and
     /// planning and executes the leader's plan.
     pub fn run_following(&self, traced: bool, leader: Option<&Leader>) -> Result<EpisodeOutput> {
+        // Settings from a scenario file were checked at load; these may have been built in code.
+        self.settings.check()?;
         let start = Instant::now();
         let mut rec = EpisodeRecord::new(self.spec);
         let mut trace = traced.then(EpisodeTrace::default);

@@ -181,9 +181,13 @@ impl Manifest {
     /// Reads `<dir>/manifest.json`.
     pub fn read(dir: &Path) -> Result<Self> {
         let path = dir.join(FILE);
-        let text = crate::base::error::read_text(&path)?;
-        serde_json::from_str(&text).map_err(|e| Error::RunDir {
-            path,
+        Self::from_json(&crate::base::error::read_text(&path)?, &path)
+    }
+
+    /// A manifest from its JSON text (errors name `path`).
+    pub fn from_json(text: &str, path: &Path) -> Result<Self> {
+        serde_json::from_str(text).map_err(|e| Error::RunDir {
+            path: path.to_path_buf(),
             message: format!("not a partgrasp manifest ({e})"),
         })
     }

@@ -5,6 +5,7 @@
 //! or a resumed one, the scenario with the options applied, the manifest written — and
 //! [`PreparedRun::execute`] runs it and writes the reports. The binary only parses and prints.
 
+pub mod bounds;
 pub mod dir;
 pub mod manifest;
 pub mod merge;

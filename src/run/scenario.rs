@@ -138,6 +138,21 @@ impl Availability {
     }
 }
 
+/// The scenario file's text: every number in its range (named with its field, so before the typed
+/// parse), then the fields that must hold together. Nothing it names is loaded.
+fn parse_file(text: &str, path: &Path) -> Result<ScenarioFile> {
+    let file: ScenarioFile =
+        crate::base::error::parse_toml_bounded(path, text, super::bounds::SCENARIO_SECTIONS)?;
+    check_file(path, &file)?;
+    Ok(file)
+}
+
+/// Whether `text` is a scenario file that [`Scenario::load`] would accept before loading what it names
+/// (fuzzing).
+pub fn check_text(text: &str, path: &Path) -> Result<()> {
+    parse_file(text, path).map(|_| ())
+}
+
 /// What the scenario file must hold before anything is loaded from it.
 fn check_file(path: &Path, file: &ScenarioFile) -> Result<()> {
     // The name is the run's folder under `--runs`: `../x` would write outside it, `` into it.
@@ -184,6 +199,24 @@ fn check_file(path: &Path, file: &ScenarioFile) -> Result<()> {
             path,
             "objects",
             "at least one [[objects]] entry",
+        ));
+    }
+    let episodes = [
+        file.objects.len(),
+        file.robots.len(),
+        file.prompt_forms.len(),
+        file.placements,
+    ]
+    .iter()
+    .try_fold(1usize, |n, &k| n.checked_mul(k));
+    if episodes.is_none_or(|n| n > super::bounds::MAX_EPISODES) {
+        return Err(Error::invalid(
+            path,
+            "placements",
+            format!(
+                "objects × robots × prompt forms × placements at most {} episodes",
+                super::bounds::MAX_EPISODES
+            ),
         ));
     }
     for (field, v) in [
@@ -399,13 +432,9 @@ impl Scenario {
     }
 
     fn load_inner(path: &Path) -> Result<Self> {
-        let text = crate::base::error::read_text(path)?;
-        let file: ScenarioFile = toml::from_str(&text).map_err(|e| Error::Toml {
-            path: path.to_path_buf(),
-            message: e.to_string().trim_end().to_string(),
-        })?;
+        let text = crate::base::error::read_input(path)?;
+        let file = parse_file(&text, path)?;
         let dir = path.parent().unwrap_or(Path::new("."));
-        check_file(path, &file)?;
         let layout = Layout::load(&dir.join(&file.layout))?;
         let objects = load_objects(path, dir, &file)?;
         let (rigs, unavailable_robots) = load_rigs(path, dir, &file, &layout)?;

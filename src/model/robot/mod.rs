@@ -1,9 +1,11 @@
 //! Robots: the kinematic tree read from URDF, its configuration (`robot.toml`), forward kinematics, the
 //! arm's serial chain and inverse kinematics behind the [`InverseKinematics`] trait.
 
+pub mod bounds;
 mod ik;
 mod ur_ik;
 mod urdf;
+mod urdf_check;
 
 use std::path::{Path, PathBuf};
 
@@ -185,6 +187,11 @@ pub struct RobotModel {
 impl RobotModel {
     pub fn from_urdf(path: &Path) -> Result<Self> {
         urdf::load(path)
+    }
+
+    /// A model from URDF text (errors name `path`).
+    pub fn from_urdf_str(text: &str, path: &Path) -> Result<Self> {
+        urdf::from_str(text, path)
     }
 
     /// Mounts `tool` (another model: a hand on an arm's flange) on `parent_link` through a fixed joint
@@ -492,11 +499,21 @@ pub struct Robot {
     pub world_from_base: Iso,
 }
 
+/// `robot.toml`'s text, its numbers held to their bounds (the URDFs it names are not read).
+fn parse_robot_toml(text: &str, path: &Path) -> Result<RobotFile> {
+    crate::base::error::parse_toml_bounded(path, text, &[("", bounds::ROBOT_RULES)])
+}
+
+/// Whether `text` is a `robot.toml` whose every number is in range (fuzzing, `partgrasp` tooling).
+pub fn check_robot_toml(text: &str, path: &Path) -> Result<()> {
+    parse_robot_toml(text, path).map(|_| ())
+}
+
 impl Robot {
     /// Loads `<dir>/robot.toml` and the URDFs it names.
     pub fn load(dir: &Path) -> Result<Self> {
         let path = dir.join("robot.toml");
-        let file: RobotFile = crate::base::error::read_toml(&path)?;
+        let file = parse_robot_toml(&crate::base::error::read_input(&path)?, &path)?;
         let mut model = RobotModel::from_urdf(&dir.join(&file.urdf))?;
         for (i, a) in file.attach.iter().enumerate() {
             let tool = RobotModel::from_urdf(&dir.join(&a.urdf))?;

@@ -20,8 +20,12 @@ fn urdf_err(path: &Path, element: impl Into<String>, message: impl Into<String>)
 
 /// Loads and converts a URDF file.
 pub fn load(path: &Path) -> Result<RobotModel> {
-    let text = crate::base::error::read_text(path)?;
-    let robot = urdf_rs::read_from_string(&text)
+    from_str(&crate::base::error::read_input(path)?, path)
+}
+
+/// Converts URDF text (errors name `path`).
+pub fn from_str(text: &str, path: &Path) -> Result<RobotModel> {
+    let robot = urdf_rs::read_from_string(text)
         .map_err(|e| urdf_err(path, "robot", format!("does not parse: {e}")))?;
     convert(path, &robot)
 }
@@ -30,6 +34,7 @@ fn convert(path: &Path, robot: &urdf_rs::Robot) -> Result<RobotModel> {
     if robot.links.is_empty() {
         return Err(urdf_err(path, "robot", "has no <link>"));
     }
+    super::urdf_check::check(path, robot)?;
     let tree = Tree::of(path, robot)?;
     let new_index: HashMap<usize, usize> = tree
         .order

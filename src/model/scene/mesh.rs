@@ -94,6 +94,59 @@ pub fn cache_dir() -> Option<PathBuf> {
         .or_else(|| env("HOME").map(|d| d.join(".cache").join("partgrasp")))
 }
 
+/// Most vertices one mesh file may hold (all groups): a scanned object decimated for grasping has
+/// 10⁴–10⁵; ten million would take gigabytes and hours to decompose.
+pub const MAX_MESH_VERTICES: usize = 2_000_000;
+/// Deepest glTF node hierarchy followed: real scenes nest a handful of levels; a node graph that is not
+/// a tree (a node among its own descendants) would otherwise be walked forever.
+pub const MAX_GLTF_DEPTH: usize = 64;
+
+/// The groups' vertices are finite and at most [`MAX_MESH_VERTICES`] in all.
+fn check_vertices(groups: &BTreeMap<String, Group>) -> std::result::Result<(), String> {
+    let total: usize = groups.values().map(|g| g.vertices.len()).sum();
+    if total > MAX_MESH_VERTICES {
+        return Err(format!(
+            "{total} vertices, more than the {MAX_MESH_VERTICES} a mesh may have (decimate it)"
+        ));
+    }
+    for (name, g) in groups {
+        if let Some(i) = g
+            .vertices
+            .iter()
+            .position(|v| v.iter().any(|c| !c.is_finite()))
+        {
+            return Err(format!(
+                "vertex {i} of group `{name}` is not finite: {:?}",
+                g.vertices[i]
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Reads the named groups of a mesh file's bytes (`file` gives the format by its extension and anchors
+/// a glTF's buffers) without decomposing them: how many groups, and how many vertices in all.
+pub fn parse_mesh(bytes: &[u8], file: &Path) -> Result<(usize, usize)> {
+    let ext = file
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.to_ascii_lowercase());
+    let groups = match ext.as_deref() {
+        Some("obj") => read_obj(bytes),
+        Some("glb") | Some("gltf") => read_gltf(bytes, file),
+        _ => Err("not a .obj, .glb or .gltf file".to_string()),
+    }
+    .and_then(|g| check_vertices(&g).map(|()| g))
+    .map_err(|message| Error::Mesh {
+        path: file.to_path_buf(),
+        message,
+    })?;
+    Ok((
+        groups.len(),
+        groups.values().map(|g| g.vertices.len()).sum(),
+    ))
+}
+
 pub fn import(src: &MeshSource, object_file: &Path) -> Result<ImportedMesh> {
     let file = object_file
         .parent()
@@ -135,6 +188,10 @@ pub fn import(src: &MeshSource, object_file: &Path) -> Result<ImportedMesh> {
             message: "no named group, object, node or mesh with triangles".into(),
         });
     }
+    check_vertices(&groups).map_err(|message| Error::Mesh {
+        path: file.clone(),
+        message,
+    })?;
     let up = src.up.unwrap_or(default_up);
     let resolution = src.resolution.unwrap_or(64);
     if !(8..=256).contains(&resolution) {
@@ -179,6 +236,15 @@ pub fn import(src: &MeshSource, object_file: &Path) -> Result<ImportedMesh> {
         let pieces: Vec<_> = hulls
             .iter()
             .filter_map(|h| {
+                // A piece with fewer than 4 non-coplanar points has no volume: MuJoCo refuses it
+                // ("at least 4 vertices required") and rapier gives it no mass. Left out.
+                let as_f64: Vec<nalgebra::Point3<f64>> = h
+                    .iter()
+                    .map(|p| nalgebra::Point3::new(p[0] as f64, p[1] as f64, p[2] as f64))
+                    .collect();
+                if !super::object::spans_volume(&as_f64) {
+                    return None;
+                }
                 let pts: Vec<GVec> = h.iter().map(|p| GVec::new(p[0], p[1], p[2])).collect();
                 SharedShape::convex_hull(&pts).map(|s| (Iso::identity(), s))
             })
@@ -252,6 +318,11 @@ fn read_obj(bytes: &[u8]) -> std::result::Result<BTreeMap<String, Group>, String
             vertices: Vec::new(),
             triangles: Vec::new(),
         });
+        if g.vertices.len() + m.mesh.positions.len() / 3 > MAX_MESH_VERTICES {
+            return Err(format!(
+                "more than the {MAX_MESH_VERTICES} vertices a mesh may have (decimate it)"
+            ));
+        }
         let base = g.vertices.len() as u32;
         g.vertices.extend(
             m.mesh
@@ -269,8 +340,77 @@ fn read_obj(bytes: &[u8]) -> std::result::Result<BTreeMap<String, Group>, String
     Ok(groups)
 }
 
+/// The glTF document of a `.gltf` or `.glb`, validated. `gltf-json` 1.4.1's validation indexes a
+/// primitive's POSITION accessor before checking that it exists (an empty `accessors` array panicked:
+/// `a_glb_whose_position_accessor_is_missing_is_refused_not_a_panic`), so those references are checked
+/// first; a panic left in the library is still caught and reported as an error for the file.
+fn gltf_document(bytes: &[u8]) -> std::result::Result<gltf::Gltf, String> {
+    let json: Vec<u8> = if bytes.starts_with(b"glTF") {
+        gltf::Glb::from_slice(bytes)
+            .map_err(|e| format!("not a valid GLB: {e}"))?
+            .json
+            .into_owned()
+    } else {
+        bytes.to_vec()
+    };
+    let doc: serde_json::Value =
+        serde_json::from_slice(&json).map_err(|e| format!("not a valid glTF: {e}"))?;
+    let accessors = doc["accessors"].as_array().map_or(0, Vec::len);
+    let meshes = doc["meshes"].as_array().map(Vec::as_slice).unwrap_or(&[]);
+    for (m, mesh) in meshes.iter().enumerate() {
+        let prims = mesh["primitives"]
+            .as_array()
+            .map(Vec::as_slice)
+            .unwrap_or(&[]);
+        for (p, prim) in prims.iter().enumerate() {
+            let refs = prim["attributes"]
+                .as_object()
+                .into_iter()
+                .flat_map(|a| a.values())
+                .chain(prim.get("indices"));
+            for r in refs {
+                if r.as_u64().is_none_or(|i| (i as usize) >= accessors) {
+                    return Err(format!(
+                        "mesh {m} primitive {p} refers to accessor {r}, of {accessors}"
+                    ));
+                }
+            }
+        }
+    }
+    std::panic::catch_unwind(|| gltf::Gltf::from_slice(bytes))
+        .map_err(|_| "the glTF reader failed on this file (a malformed document)".to_string())?
+        .map_err(|e| format!("not a valid glTF/GLB: {e}"))
+}
+
+/// The accessor types the glTF reader assumes: positions float VEC3, indices unsigned SCALAR. The
+/// `gltf` crate does not check them and reaches `unreachable!()` on float indices (found by
+/// tests/fuzz.rs: `a_glb_with_float_indices_is_refused_not_a_panic`).
+fn check_accessors(prim: &gltf::Primitive, node: usize) -> std::result::Result<(), String> {
+    use gltf::accessor::{DataType, Dimensions};
+    if let Some(p) = prim.get(&gltf::Semantic::Positions) {
+        if p.data_type() != DataType::F32 || p.dimensions() != Dimensions::Vec3 {
+            return Err(format!(
+                "node `{node}`: POSITION must be float VEC3, not {:?} {:?}",
+                p.data_type(),
+                p.dimensions()
+            ));
+        }
+    }
+    if let Some(i) = prim.indices() {
+        let unsigned = matches!(i.data_type(), DataType::U8 | DataType::U16 | DataType::U32);
+        if !unsigned || i.dimensions() != Dimensions::Scalar {
+            return Err(format!(
+                "node `{node}`: indices must be unsigned integer SCALARs, not {:?} {:?}",
+                i.data_type(),
+                i.dimensions()
+            ));
+        }
+    }
+    Ok(())
+}
+
 fn read_gltf(bytes: &[u8], file: &Path) -> std::result::Result<BTreeMap<String, Group>, String> {
-    let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| format!("not a valid glTF/GLB: {e}"))?;
+    let gltf = gltf_document(bytes)?;
     let dir = file.parent().unwrap_or(Path::new("."));
     let mut buffers = Vec::new();
     for b in gltf.buffers() {
@@ -293,9 +433,27 @@ fn read_gltf(bytes: &[u8], file: &Path) -> std::result::Result<BTreeMap<String, 
         .or_else(|| gltf.scenes().next())
         .ok_or("the file has no scene")?;
     let mut groups: BTreeMap<String, Group> = BTreeMap::new();
-    let mut stack: Vec<(gltf::Node, Matrix4<f64>)> =
-        scene.nodes().map(|n| (n, Matrix4::identity())).collect();
-    while let Some((node, parent)) = stack.pop() {
+    let mut stack: Vec<(gltf::Node, Matrix4<f64>, usize)> =
+        scene.nodes().map(|n| (n, Matrix4::identity(), 0)).collect();
+    let mut vertices = 0usize;
+    // glTF's nodes form trees: a node reached twice is a cycle (or shared), which would be walked
+    // forever (or exponentially often).
+    let mut seen = vec![false; gltf.nodes().len()];
+    while let Some((node, parent, depth)) = stack.pop() {
+        if std::mem::replace(&mut seen[node.index()], true) {
+            return Err(format!(
+                "node `{}` is reached twice: the node hierarchy must be a tree (a cycle, or a \
+                 node with two parents)",
+                node.index()
+            ));
+        }
+        if depth > MAX_GLTF_DEPTH {
+            return Err(format!(
+                "node `{}` is nested more than {MAX_GLTF_DEPTH} levels deep (is a node its own \
+                 descendant?)",
+                node.index()
+            ));
+        }
         let local = Matrix4::from_fn(|r, c| node.transform().matrix()[c][r] as f64);
         let world = parent * local;
         if let Some(mesh) = node.mesh() {
@@ -312,10 +470,17 @@ fn read_gltf(bytes: &[u8], file: &Path) -> std::result::Result<BTreeMap<String, 
                 if prim.mode() != gltf::mesh::Mode::Triangles {
                     continue;
                 }
+                check_accessors(&prim, node.index())?;
                 let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d[..]));
                 let Some(positions) = reader.read_positions() else {
                     continue;
                 };
+                vertices += positions.len();
+                if vertices > MAX_MESH_VERTICES {
+                    return Err(format!(
+                        "more than the {MAX_MESH_VERTICES} vertices a mesh may have (decimate it)"
+                    ));
+                }
                 let base = g.vertices.len() as u32;
                 g.vertices.extend(positions.map(|p| {
                     let q =
@@ -339,7 +504,7 @@ fn read_gltf(bytes: &[u8], file: &Path) -> std::result::Result<BTreeMap<String, 
                 );
             }
         }
-        stack.extend(node.children().map(|c| (c, world)));
+        stack.extend(node.children().map(|c| (c, world, depth + 1)));
     }
     groups.retain(|_, g| !g.triangles.is_empty());
     Ok(groups)

@@ -4,6 +4,7 @@
 //! ([`mesh`]); the reference objects come from per-category generators ([`library`]). The scene is
 //! described once here and compiled by each physics engine and by the camera.
 
+pub mod bounds;
 pub mod library;
 pub mod mesh;
 mod object;
@@ -75,7 +76,13 @@ pub struct Layout {
 
 impl Layout {
     pub fn load(path: &Path) -> Result<Self> {
-        let f: SceneFile = crate::base::error::read_toml(path)?;
+        Self::from_toml(&crate::base::error::read_input(path)?, path)
+    }
+
+    /// A layout from the text of `path` (errors name `path`).
+    pub fn from_toml(text: &str, path: &Path) -> Result<Self> {
+        let f: SceneFile =
+            crate::base::error::parse_toml_bounded(path, text, &[("", bounds::LAYOUT_RULES)])?;
         if !(f.table.top_height > 0.0 && f.table.size.iter().all(|&v| v > 0.0)) {
             return Err(Error::invalid(
                 path,

@@ -191,8 +191,44 @@ fn p3(a: &[f64; 3]) -> Point3<f64> {
 }
 
 fn hull(points: &[Point3<f64>]) -> Option<SharedShape> {
+    if !spans_volume(points) {
+        return None;
+    }
     let pts: Vec<_> = points.iter().map(pt_to_gvec).collect();
     SharedShape::convex_hull(&pts)
+}
+
+/// Whether `points` are finite and span a volume: at least 4 of them, not all on one plane (to 1 µm).
+/// parry builds a flat "hull" from 3 points, which no engine can give mass or a contact normal.
+pub(crate) fn spans_volume(points: &[Point3<f64>]) -> bool {
+    const TOL: f64 = 1e-6;
+    if points.len() < 4
+        || points
+            .iter()
+            .any(|p| !p.coords.iter().all(|v| v.is_finite()))
+    {
+        return false;
+    }
+    let a = points[0];
+    let farthest = |score: &dyn Fn(&Point3<f64>) -> f64| {
+        points
+            .iter()
+            .copied()
+            .max_by(|p, q| score(p).total_cmp(&score(q)))
+            .map(|p| (p, score(&p)))
+    };
+    let Some((b, ab)) = farthest(&|p| (p - a).norm()) else {
+        return false;
+    };
+    let line = (b - a) / ab.max(f64::MIN_POSITIVE);
+    let Some((c, off_line)) = farthest(&|p| (p - a).cross(&line).norm()) else {
+        return false;
+    };
+    if ab < TOL || off_line < TOL {
+        return false;
+    }
+    let normal = (b - a).cross(&(c - a)).normalize();
+    farthest(&|p| (p - a).dot(&normal).abs()).is_some_and(|(_, d)| d >= TOL)
 }
 
 /// Compiles one shape spec into convex pieces / primitives (object frame).
@@ -476,13 +512,29 @@ fn ear_clip(poly: &[[f64; 2]]) -> Option<Vec<Vec<[f64; 2]>>> {
 
 impl ObjectSpec {
     pub fn load(path: &Path) -> Result<Self> {
-        let file: ObjectFile = crate::base::error::read_toml(path)?;
+        Self::from_toml(&crate::base::error::read_input(path)?, path)
+    }
+
+    /// An object from the text of `path` (errors name `path`; meshes are relative to it).
+    pub fn from_toml(text: &str, path: &Path) -> Result<Self> {
+        let file: ObjectFile = crate::base::error::parse_toml_bounded(
+            path,
+            text,
+            &[("", super::bounds::OBJECT_RULES)],
+        )?;
         Self::from_file(&file, path)
     }
 
     /// Builds an object from its parsed file; `path` names the file in errors and anchors relative
     /// mesh paths.
     pub fn from_file(file: &ObjectFile, path: &Path) -> Result<Self> {
+        // Every number against its range, whether the file came from disk or from a generator: the
+        // file as a document has the paths the user wrote (defaults left out).
+        let doc = toml::Value::try_from(file).map_err(|e| Error::Toml {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        crate::base::bounds::check_document(path, &doc, super::bounds::OBJECT_RULES)?;
         if file.parts.is_empty() {
             return Err(Error::invalid(
                 path,

@@ -48,6 +48,15 @@ fn normalize(s: &str) -> String {
 
 impl Prompt {
     pub fn parse(text: &str) -> Result<Self> {
+        // A prompt names a part and perhaps an object: a few words. The text encoder reads at most
+        // 256 tokens, and a megabyte of prompt is a mistake (or an attack on a server).
+        const MAX_PROMPT_CHARS: usize = 200;
+        if text.chars().count() > MAX_PROMPT_CHARS {
+            return Err(Error::Prompt {
+                prompt: text.chars().take(40).collect::<String>() + "…",
+                message: format!("is over {MAX_PROMPT_CHARS} characters; a prompt names a part"),
+            });
+        }
         let norm = normalize(text);
         let bad = |m: &str| Error::Prompt {
             prompt: text.to_string(),

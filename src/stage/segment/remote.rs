@@ -96,6 +96,52 @@ struct SegmentResponse {
     scores: Vec<Vec<f64>>,
 }
 
+/// A server's 2xx answer for `n` points and `prompts` prompts: the scores, or how it is wrong.
+pub fn parse_answer(
+    text: &str,
+    n: usize,
+    prompts: usize,
+) -> std::result::Result<Vec<Vec<f64>>, (RemoteFault, String)> {
+    let parsed: SegmentResponse = serde_json::from_str(text).map_err(|e| {
+        (
+            RemoteFault::MalformedResponse,
+            format!("expected {{\"scores\": [[…]]}}: {e}"),
+        )
+    })?;
+    if parsed.scores.len() != prompts {
+        return Err((
+            RemoteFault::WrongPointCount,
+            format!(
+                "{} score lists for {prompts} prompt(s)",
+                parsed.scores.len()
+            ),
+        ));
+    }
+    for s in &parsed.scores {
+        if s.len() != n {
+            return Err((
+                RemoteFault::WrongPointCount,
+                format!("{} scores for {n} points", s.len()),
+            ));
+        }
+        if let Some((i, v)) = s
+            .iter()
+            .enumerate()
+            .find(|(_, v)| !(v.is_finite() && (0.0..=1.0).contains(*v)))
+        {
+            return Err((
+                RemoteFault::InvalidScores,
+                format!("score {v} at point {i} (expected a number in [0, 1])"),
+            ));
+        }
+    }
+    Ok(parsed.scores)
+}
+
+/// The largest answer the client reads: 100 000 points × one prompt is ~2 MB of JSON; a server sending
+/// more is broken, and reading it whole would let it take the client's memory.
+const MAX_ANSWER_BYTES: u64 = 64 << 20;
+
 /// The HTTP client backend.
 pub struct RemoteSegmenter {
     settings: RemoteSettings,
@@ -154,7 +200,7 @@ impl RemoteSegmenter {
         let text = resp
             .body_mut()
             .with_config()
-            .limit(1 << 30)
+            .limit(MAX_ANSWER_BYTES)
             .read_to_string()
             .map_err(|e| match e {
                 ureq::Error::Timeout(_) => (RemoteFault::Timeout, None, e.to_string()),
@@ -172,44 +218,7 @@ impl RemoteSegmenter {
                 format!("HTTP {status}: {short}"),
             ));
         }
-        let parsed: SegmentResponse = serde_json::from_str(&text).map_err(|e| {
-            (
-                RemoteFault::MalformedResponse,
-                None,
-                format!("expected {{\"scores\": [[…]]}}: {e}"),
-            )
-        })?;
-        if parsed.scores.len() != prompts {
-            return Err((
-                RemoteFault::WrongPointCount,
-                None,
-                format!(
-                    "{} score lists for {prompts} prompt(s)",
-                    parsed.scores.len()
-                ),
-            ));
-        }
-        for s in &parsed.scores {
-            if s.len() != n {
-                return Err((
-                    RemoteFault::WrongPointCount,
-                    None,
-                    format!("{} scores for {n} points", s.len()),
-                ));
-            }
-            if let Some((i, v)) = s
-                .iter()
-                .enumerate()
-                .find(|(_, v)| !(v.is_finite() && (0.0..=1.0).contains(*v)))
-            {
-                return Err((
-                    RemoteFault::InvalidScores,
-                    None,
-                    format!("score {v} at point {i} (expected a number in [0, 1])"),
-                ));
-            }
-        }
-        Ok(parsed.scores)
+        parse_answer(&text, n, prompts).map_err(|(fault, message)| (fault, None, message))
     }
 
     /// Scores in [0, 1] per point for each prompt, retrying transient faults.

@@ -60,6 +60,41 @@ impl Default for TrainSettings {
     }
 }
 
+/// The range of every number of a training config (`base::bounds`), besides the model's own.
+const TRAIN_RULES: &[crate::base::bounds::Rule] = {
+    use crate::base::bounds::{rule, Bound::*};
+    &[
+        rule("data.seed", Int(0, i64::MAX), "a seed"),
+        rule(
+            "data.train_instances",
+            Int(1, 1_000_000),
+            "instances per category",
+        ),
+        rule(
+            "data.eval_instances",
+            Int(1, 1_000_000),
+            "instances per category",
+        ),
+        rule("data.views", Int(1, 1000), "views per instance"),
+        rule("data.shard_size", Int(1, 1_000_000), "samples per shard"),
+        rule("data.min_points", Int(0, 1_000_000), "a point count"),
+        rule("train.seed", Int(0, i64::MAX), "a seed"),
+        rule("train.steps", Int(1, 100_000_000), "optimizer steps"),
+        rule("train.batch", Int(1, 100_000), "a batch size"),
+        rule("train.lr", AboveTo(0.0, 10.0), "a learning rate"),
+        rule("train.weight_decay", Closed(0.0, 10.0), "a weight decay"),
+        rule("train.warmup", Int(0, 100_000_000), "warm-up steps"),
+        rule("train.dice_weight", Closed(0.0, 100.0), "a loss weight"),
+        rule(
+            "train.checkpoint_every",
+            Int(1, 100_000_000),
+            "steps between checkpoints",
+        ),
+        rule("train.min_part_points", Int(0, 1_000_000), "a point count"),
+        rule("train.threshold", Closed(0.0, 1.0), "a score threshold"),
+    ]
+};
+
 /// A training config file (`models/unipart-small/train.toml`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -74,7 +109,12 @@ pub struct TrainConfig {
 
 impl TrainConfig {
     pub fn load(path: &Path) -> Result<Self> {
-        let c: TrainConfig = crate::base::error::read_toml(path)?;
+        let rules: Vec<_> = TRAIN_RULES
+            .iter()
+            .chain(crate::stage::segment::unipart::MODEL_RULES)
+            .copied()
+            .collect();
+        let c: TrainConfig = crate::base::error::read_toml_bounded(path, &rules)?;
         c.model
             .validate()
             .map_err(|(f, e)| Error::invalid(path, format!("model.{f}"), e))?;

@@ -56,6 +56,24 @@ pub struct ModelFile {
     pub threshold: f32,
 }
 
+/// The range of every number of a model's `[model]` table (`base::bounds`), shared with the training
+/// config: sizes from one to far beyond `unipart-small`'s, so nothing allocates without bound.
+pub const MODEL_RULES: &[crate::base::bounds::Rule] = {
+    use crate::base::bounds::{rule, Bound::*};
+    &[
+        rule("model.points", Int(16, 65_536), "points per cloud"),
+        rule("model.seeds", Int(1, 8192), "seed points"),
+        rule("model.group_size", Int(1, 1024), "points per group"),
+        rule("model.dim", Int(1, 4096), "a width"),
+        rule("model.layers", Int(1, 64), "a layer count"),
+        rule("model.heads", Int(1, 64), "a head count"),
+        rule("model.mlp_hidden", Int(1, 65_536), "a width"),
+        rule("model.text_dim", Int(1, 4096), "a text embedding width"),
+        rule("model.local_scale", AboveTo(0.0, 1e4), "a scale"),
+        rule("threshold", Closed(0.0, 1.0), "a score threshold"),
+    ]
+};
+
 /// A trained UniPart-style model behind [`PartSegmenter`].
 pub struct NativeSegmenter {
     net: UniPartNet,
@@ -86,7 +104,7 @@ impl NativeSegmenter {
 
     fn load_with(dir: &Path, minilm: fn() -> PromptEmbeddings) -> Result<Self> {
         let config_path = dir.join("config.toml");
-        let file: ModelFile = crate::base::error::read_toml(&config_path)?;
+        let file: ModelFile = crate::base::error::read_toml_bounded(&config_path, MODEL_RULES)?;
         file.model
             .validate()
             .map_err(|(f, e)| Error::invalid(&config_path, format!("model.{f}"), e))?;
