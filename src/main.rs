@@ -22,6 +22,7 @@ use partgrasp::tools::{self, validate_physics, validate_sensor};
 use cli::{Cli, Command, ObjectsCommand, RunArgs, SegmenterCommand};
 
 fn main() -> Result<()> {
+    restore_sigpipe();
     match Cli::parse().command {
         Command::Run(args) => run(*args),
         Command::Objects { command } => objects(command),
@@ -193,6 +194,16 @@ fn run(args: RunArgs) -> Result<()> {
         println!("episodes: {}", finished.dir.episodes().display());
     }
     Ok(())
+}
+
+/// A closed pipe ends the process, as it does for `cat` or `grep`: Rust starts with SIGPIPE ignored, so
+/// `partgrasp report DIR | head` panicked in `println!` with "Broken pipe".
+fn restore_sigpipe() {
+    #[cfg(unix)]
+    // SAFETY: called first in main, before any thread exists; SIG_DFL is a valid disposition.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
 }
 
 fn progress_bar(quiet: bool, episodes: usize) -> ProgressBar {

@@ -528,3 +528,28 @@ fn replay_from_another_working_directory_reproduces() {
         String::from_utf8_lossy(&replay.stderr)
     );
 }
+
+/// Output into a pipe that is already closed (`partgrasp report DIR | head -0`) ends the process
+/// quietly, as for other command-line tools; it panicked in `println!` with "Broken pipe".
+#[test]
+fn printing_into_a_closed_pipe_is_not_a_panic() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::copy(
+        common::root().join("tests/data/one_episode.jsonl"),
+        dir.path().join("episodes.jsonl"),
+    )
+    .unwrap();
+    // The read end is closed before the process starts, so its first write meets a closed pipe.
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let out = common::partgrasp()
+        .arg("report")
+        .arg(dir.path())
+        .stdout(writer)
+        .stderr(std::process::Stdio::piped())
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_ne!(out.status.code(), Some(101), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}

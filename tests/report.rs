@@ -526,3 +526,41 @@ fn a_runs_report_holds_its_stage_timings_and_wall_clock() {
     let rebuilt = Report::load(&run.join("report.json")).unwrap();
     assert_eq!(rebuilt.timings.run, Some(clock));
 }
+
+/// A rapier run against a MuJoCo run of the same scenario compares every object × robot row (they used
+/// to be keyed by engine too, so every row was "not compared").
+#[test]
+fn compare_of_a_rapier_run_against_a_mujoco_run_compares_every_row() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = common::root().join("scenarios/grasp20-quick.toml");
+    let run = |name: &str, engine: &str| {
+        let out = dir.path().join(name);
+        let ok = partgrasp()
+            .arg("run")
+            .arg(&scenario)
+            .args(["--quiet", "--engine", engine, "--out"])
+            .arg(&out)
+            .status()
+            .unwrap();
+        assert!(ok.success());
+        out
+    };
+    let rapier = run("rapier", "rapier");
+    let mujoco = run("mujoco", "mujoco");
+    let out = partgrasp()
+        .arg("compare")
+        .arg(&rapier)
+        .arg(&mujoco)
+        .args(["--json", "--max-fault-rate", "1"])
+        .output()
+        .unwrap();
+    let c: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(c["objects"].as_array().unwrap().len(), 20, "{c:#}");
+    assert!(c["unmatched"].as_array().unwrap().is_empty(), "{c:#}");
+    assert_eq!(c["engines"], serde_json::json!(["rapier", "mujoco"]));
+    assert!(c["objects"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|o| o["robot"] == "franka_panda" && o["baseline"][1].as_u64() <= Some(1)));
+}

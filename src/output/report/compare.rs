@@ -81,6 +81,10 @@ pub struct Comparison {
     pub unmatched: Vec<String>,
     /// Why the comparison is not valid (faults over the threshold); empty when it is.
     pub invalid: Vec<String>,
+    /// The engines of a cross-engine comparison (baseline, candidate): each run on one engine, not the
+    /// same one, so rows are matched by object × robot (a rapier run against a MuJoCo run).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub engines: Option<(String, String)>,
 }
 
 impl Comparison {
@@ -193,6 +197,25 @@ fn fault_excess(which: &str, report: &Report, max: f64) -> Option<String> {
     })
 }
 
+/// The engines of two single-engine runs on different engines, else `None` (rows then match by engine
+/// too, so a run of both engines compares each engine's rows with its own).
+fn cross_engine(
+    baseline: &Report,
+    candidate: &Report,
+) -> Option<(
+    crate::stage::physics::EngineKind,
+    crate::stage::physics::EngineKind,
+)> {
+    let only = |r: &Report| {
+        let first = r.objects.first()?.engine;
+        r.objects.iter().all(|o| o.engine == first).then_some(first)
+    };
+    match (only(baseline), only(candidate)) {
+        (Some(b), Some(c)) if b != c => Some((b, c)),
+        _ => None,
+    }
+}
+
 /// Compares two reports.
 pub fn compare(baseline: &Report, candidate: &Report, thresholds: Thresholds) -> Comparison {
     let max_faults = thresholds
@@ -202,14 +225,25 @@ pub fn compare(baseline: &Report, candidate: &Report, thresholds: Thresholds) ->
         .into_iter()
         .filter_map(|(which, r)| fault_excess(which, r, max_faults))
         .collect();
-    let key = |o: &ObjectSummary| (o.object.clone(), o.robot.clone(), o.engine);
+    let engines = cross_engine(baseline, candidate);
+    let key = |o: &ObjectSummary| {
+        let engine = engines.is_none().then_some(o.engine);
+        (o.object.clone(), o.robot.clone(), engine)
+    };
+    let label = |o: &ObjectSummary| {
+        if engines.is_some() {
+            o.robot.clone()
+        } else {
+            o.robot_label()
+        }
+    };
     let mut objects = Vec::new();
     let mut unmatched = Vec::new();
     for b in &baseline.objects {
         match candidate.objects.iter().find(|c| key(c) == key(b)) {
             Some(c) => objects.push(change(
                 &b.object,
-                &b.robot_label(),
+                &label(b),
                 (b.successes, b.verdicts()),
                 (c.successes, c.verdicts()),
             )),
@@ -255,6 +289,7 @@ pub fn compare(baseline: &Report, candidate: &Report, thresholds: Thresholds) ->
         overall,
         unmatched,
         invalid,
+        engines: engines.map(|(b, c)| (b.to_string(), c.to_string())),
     }
 }
 
@@ -270,6 +305,12 @@ impl Comparison {
         let _ = writeln!(s, "### partgrasp compare: {verdict}\n");
         for why in &self.invalid {
             let _ = writeln!(s, "> Not valid: {why}.\n");
+        }
+        if let Some((b, c)) = &self.engines {
+            let _ = writeln!(
+                s,
+                "Across engines: baseline on {b}, candidate on {c}; rows are matched by object × robot.\n"
+            );
         }
         let judged = if self.is_valid() { "ok" } else { "not judged" };
         let _ = writeln!(
