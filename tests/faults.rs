@@ -6,9 +6,8 @@
 mod common;
 
 use std::collections::BTreeMap;
-use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Stdio};
+use std::process::Child;
 use std::time::{Duration, Instant};
 
 use common::partgrasp;
@@ -118,27 +117,10 @@ struct Server {
 
 impl Server {
     fn start() -> Server {
-        let mut child = partgrasp()
-            .args(["serve-segmenter", "--listen", "127.0.0.1:0"])
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
-        let mut stderr = BufReader::new(child.stderr.take().unwrap());
-        let mut url = None;
-        for _ in 0..10 {
-            let mut line = String::new();
-            if stderr.read_line(&mut line).unwrap() == 0 {
-                break;
-            }
-            if let Some(rest) = line.split("http://").nth(1) {
-                url = rest.split('/').next().map(|a| format!("http://{a}"));
-                break;
-            }
-        }
-        std::thread::spawn(move || std::io::copy(&mut stderr, &mut std::io::sink()));
+        let (child, addr) = common::serve_segmenter(&[], &[]);
         Server {
             child,
-            url: url.expect("the server prints its address"),
+            url: format!("http://{addr}"),
         }
     }
 

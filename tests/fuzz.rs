@@ -222,7 +222,7 @@ fn glb() -> Vec<u8> {
     let idx: [u16; 12] = [0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 3];
     let mut bin: Vec<u8> = verts.iter().flat_map(|v| v.to_le_bytes()).collect();
     bin.extend(idx.iter().flat_map(|i| i.to_le_bytes()));
-    let mut json = format!(
+    let json = format!(
         "{{\"asset\":{{\"version\":\"2.0\"}},\"scene\":0,\"scenes\":[{{\"nodes\":[0]}}],\
          \"nodes\":[{{\"name\":\"top\",\"children\":[1]}},{{\"mesh\":0,\"name\":\"body\"}}],\
          \"meshes\":[{{\"primitives\":[{{\"attributes\":{{\"POSITION\":0}},\"indices\":1}}]}}],\
@@ -233,21 +233,7 @@ fn glb() -> Vec<u8> {
         bin.len()
     )
     .into_bytes();
-    while json.len() % 4 != 0 {
-        json.push(b' ');
-    }
-    let total = 12 + 8 + json.len() + 8 + bin.len();
-    let mut out = Vec::new();
-    out.extend(b"glTF");
-    out.extend(2u32.to_le_bytes());
-    out.extend((total as u32).to_le_bytes());
-    out.extend((json.len() as u32).to_le_bytes());
-    out.extend(0x4E4F_534Au32.to_le_bytes());
-    out.extend(&json);
-    out.extend((bin.len() as u32).to_le_bytes());
-    out.extend(0x004E_4942u32.to_le_bytes());
-    out.extend(&bin);
-    out
+    common::glb(&json, &bin)
 }
 
 fn dir() -> PathBuf {

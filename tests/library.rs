@@ -297,25 +297,8 @@ fn write_glb(path: &Path) {
         "nodes": nodes, "meshes": meshes, "accessors": accessors, "bufferViews": views,
         "buffers": [{"byteLength": bin.len()}],
     });
-    let mut json = serde_json::to_vec(&json).unwrap();
-    while !json.len().is_multiple_of(4) {
-        json.push(b' ');
-    }
-    while !bin.len().is_multiple_of(4) {
-        bin.push(0);
-    }
-    let total = 12 + 8 + json.len() + 8 + bin.len();
-    let mut glb = Vec::new();
-    glb.extend(b"glTF");
-    glb.extend(2u32.to_le_bytes());
-    glb.extend((total as u32).to_le_bytes());
-    glb.extend((json.len() as u32).to_le_bytes());
-    glb.extend(0x4E4F_534Au32.to_le_bytes());
-    glb.extend(&json);
-    glb.extend((bin.len() as u32).to_le_bytes());
-    glb.extend(0x004E_4942u32.to_le_bytes());
-    glb.extend(&bin);
-    std::fs::write(path, glb).unwrap();
+    let json = serde_json::to_vec(&json).unwrap();
+    std::fs::write(path, common::glb(&json, &bin)).unwrap();
 }
 
 /// One VHACD cache directory for the whole test process (the environment is process-wide; tests

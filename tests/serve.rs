@@ -5,9 +5,9 @@
 
 mod common;
 
-use std::io::{BufRead, BufReader, Read, Write};
+use std::io::{Read, Write};
 use std::net::TcpStream;
-use std::process::{Child, Stdio};
+use std::process::Child;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -27,29 +27,7 @@ impl Drop for Server {
 
 impl Server {
     fn start(extra: &[&str], env: &[(&str, &str)]) -> Server {
-        let mut cmd = common::partgrasp();
-        cmd.args(["serve-segmenter", "--listen", "127.0.0.1:0"])
-            .args(extra)
-            .stderr(Stdio::piped());
-        for (k, v) in env {
-            cmd.env(k, v);
-        }
-        let mut child = cmd.spawn().expect("partgrasp runs");
-        let mut stderr = BufReader::new(child.stderr.take().expect("stderr"));
-        let mut addr = None;
-        for _ in 0..10 {
-            let mut line = String::new();
-            if stderr.read_line(&mut line).expect("stderr reads") == 0 {
-                break;
-            }
-            if let Some(rest) = line.split("http://").nth(1) {
-                addr = rest.split('/').next().map(str::to_string);
-                break;
-            }
-        }
-        // Keep draining stderr so the server never blocks on a full pipe.
-        std::thread::spawn(move || std::io::copy(&mut stderr, &mut std::io::sink()));
-        let addr = addr.expect("the server prints its address");
+        let (child, addr) = common::serve_segmenter(extra, env);
         Server { child, addr }
     }
 
