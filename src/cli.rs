@@ -207,6 +207,34 @@ pub enum ObjectsCommand {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Compare an object's collision pieces with the surface the camera sees: per part the pieces, the
+    /// volume ratio and the one-sided Hausdorff distances both ways; through-holes kept or closed; a PNG
+    /// of the source above its pieces. Exit status 1 when a through-hole closes or a piece was refused.
+    Check {
+        /// An object name (a file stem in --dir), or a path to an object TOML.
+        object: String,
+        #[arg(long, default_value = "scenes/objects")]
+        dir: PathBuf,
+        /// Output PNG (default: <object>-check.png).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Print the check as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Write an object of primitives as a mesh asset: <out>/<name>.obj (one group per part, facets of
+    /// --edge-mm) and <out>/<name>.toml importing it (the mesh twin; see scenarios/grasp20-mesh.toml).
+    Triangulate {
+        /// Object names (file stems in --dir) or paths to object TOMLs (default: every object in --dir).
+        objects: Vec<String>,
+        #[arg(long, default_value = "scenes/objects")]
+        dir: PathBuf,
+        /// Longest facet edge (mm).
+        #[arg(long, default_value_t = 4.0)]
+        edge_mm: f64,
+        #[arg(long, default_value = "scenes/objects-mesh")]
+        out: PathBuf,
+    },
     /// Write object files from the category generators: the reference instance, or a seeded variant.
     Generate {
         /// Categories (default: all 20 reference objects).

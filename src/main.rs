@@ -358,12 +358,52 @@ fn validate_physics(
 fn objects(command: ObjectsCommand) -> Result<()> {
     match command {
         ObjectsCommand::List { dir } => print!("{}", tools::objects::table(&dir)?),
-        ObjectsCommand::Show { object, dir, out } => {
-            let path = if object.ends_with(".toml") {
-                object.into()
+        ObjectsCommand::Check {
+            object,
+            dir,
+            out,
+            json,
+        } => {
+            let path = object_path(&object, &dir);
+            let stem = path
+                .file_stem()
+                .map_or("object".into(), |s| s.to_string_lossy());
+            let out = out.unwrap_or_else(|| format!("{stem}-check.png").into());
+            let c = tools::objects_check::check(&path, Some(&out))?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&c)?);
             } else {
-                dir.join(format!("{object}.toml"))
+                print!("{}", tools::objects_check::table(&c));
+                println!("wrote {}", out.display());
+            }
+            let refused: usize = c.parts.iter().map(|p| p.refused).sum();
+            if !c.holes_kept() || refused > 0 {
+                anyhow::bail!(
+                    "{}: {refused} refused pieces, through-holes {} of {} kept",
+                    path.display(),
+                    c.holes_pieces.min(c.holes_source),
+                    c.holes_source
+                );
+            }
+        }
+        ObjectsCommand::Triangulate {
+            objects,
+            dir,
+            edge_mm,
+            out,
+        } => {
+            let paths = if objects.is_empty() {
+                tools::objects::object_files(&dir)?
+            } else {
+                objects.iter().map(|o| object_path(o, &dir)).collect()
             };
+            for path in &paths {
+                let (obj, toml) = tools::triangulate::triangulate(path, edge_mm * 1e-3, &out)?;
+                println!("wrote {} and {}", obj.display(), toml.display());
+            }
+        }
+        ObjectsCommand::Show { object, dir, out } => {
+            let path = object_path(&object, &dir);
             let o = ObjectSpec::load(&path)?;
             let out = out.unwrap_or_else(|| format!("{}.png", o.name).into());
             let legend = tools::preview::write_part_png(&o, &out)?;
@@ -394,6 +434,15 @@ fn objects(command: ObjectsCommand) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// An object name (a file stem in `dir`), or a path to an object TOML.
+fn object_path(object: &str, dir: &Path) -> std::path::PathBuf {
+    if object.ends_with(".toml") {
+        object.into()
+    } else {
+        dir.join(format!("{object}.toml"))
+    }
 }
 
 /// `partgrasp segmenter data | train | eval`.

@@ -163,35 +163,19 @@ fn sandbox(dir: &Path, object: &str) -> PathBuf {
 /// `blob` (an OBJ cube, group `body`) and `tree` (a glTF triangle fan in two nodes, the second the
 /// first's child, with its buffer in `tree.bin`).
 fn write_mesh_objects(dir: &Path) {
-    let mut obj = String::from("o body\n");
-    for (x, y, z) in [
-        (-0.02, -0.02, 0.0),
-        (0.02, -0.02, 0.0),
-        (0.02, 0.02, 0.0),
-        (-0.02, 0.02, 0.0),
-        (-0.02, -0.02, 0.04),
-        (0.02, -0.02, 0.04),
-        (0.02, 0.02, 0.02),
-        (-0.02, 0.02, 0.04),
-    ] {
-        obj += &format!("v {x} {y} {z}\n");
-    }
-    for f in [
-        [1, 3, 2],
-        [1, 4, 3],
-        [5, 6, 7],
-        [5, 7, 8],
-        [1, 2, 6],
-        [1, 6, 5],
-        [2, 3, 7],
-        [2, 7, 6],
-        [3, 4, 8],
-        [3, 8, 7],
-        [4, 1, 5],
-        [4, 5, 8],
-    ] {
-        obj += &format!("f {} {} {}\n", f[0], f[1], f[2]);
-    }
+    let obj = common::hexahedron_obj(
+        "o body",
+        [
+            (-0.02, -0.02, 0.0),
+            (0.02, -0.02, 0.0),
+            (0.02, 0.02, 0.0),
+            (-0.02, 0.02, 0.0),
+            (-0.02, -0.02, 0.04),
+            (0.02, -0.02, 0.04),
+            (0.02, 0.02, 0.02),
+            (-0.02, 0.02, 0.04),
+        ],
+    );
     std::fs::write(dir.join("blob.obj"), obj).unwrap();
     let object = |name: &str, file: &str| {
         format!(

@@ -356,12 +356,28 @@ fn obj_and_glb_with_named_parts_load_as_objects_and_are_grasped() {
         assert_eq!(o.asset_files.len(), 2, "{stem}: the mesh is an input");
         hulls.push(o.parts[0].shapes.len());
     }
-    let cached = || std::fs::read_dir(cache.join("vhacd")).unwrap().count();
-    assert_eq!(cached(), 4, "one cached decomposition per part per file");
+    let cached = || {
+        std::fs::read_dir(cache.join("decompositions"))
+            .unwrap()
+            .filter(|e| {
+                e.as_ref()
+                    .is_ok_and(|e| e.path().extension().is_some_and(|x| x == "json"))
+            })
+            .count()
+    };
+    assert_eq!(cached(), 4, "one cached decomposition per part's geometry");
     // A second load reads the cache and builds the same object.
     let again = ObjectSpec::load(&dir.path().join("mallet_obj.toml")).unwrap();
     assert_eq!(again.parts[0].shapes.len(), hulls[0]);
     assert_eq!(cached(), 4);
+    // The key is the geometry, not the file's bytes: a comment added to the OBJ (which re-ran the
+    // decomposition when the key hashed the file) reuses the entries.
+    let obj = dir.path().join("mallet.obj");
+    let text = std::fs::read_to_string(&obj).unwrap();
+    std::fs::write(&obj, format!("# re-exported, same triangles\n{text}")).unwrap();
+    let commented = ObjectSpec::load(&dir.path().join("mallet_obj.toml")).unwrap();
+    assert_eq!(commented.parts[0].shapes.len(), hulls[0]);
+    assert_eq!(cached(), 4, "a comment is not a new geometry");
 
     let scenario = common::write(
         dir.path(),

@@ -294,6 +294,8 @@ fn two_hundred_concurrent_clients_slow_bodies_and_oversized_bodies_leave_health_
         started.elapsed().as_secs_f64()
     );
     assert!(checks >= 5, "{checks} health checks");
+    // Issue 36's bound. Measured 5-39 ms on an idle 2-core machine; a compile running beside the test
+    // made 108 ms, so this test wants the machine to itself (as CI gives it).
     assert!(
         worst < Duration::from_millis(100),
         "worst health check {worst:?}"

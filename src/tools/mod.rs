@@ -4,8 +4,10 @@
 
 pub mod inspect;
 pub mod objects;
+pub mod objects_check;
 pub mod preview;
 pub mod serve;
+pub mod triangulate;
 pub mod unipart;
 pub mod validate_physics;
 pub mod validate_sensor;

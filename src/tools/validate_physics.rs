@@ -50,6 +50,14 @@ const G: f64 = 9.81;
 
 /// A single-part box object.
 pub fn box_object(name: &str, half_extents: Vector3<f64>, mass: f64, friction: f64) -> ObjectSpec {
+    let shapes = vec![(
+        Iso::identity(),
+        SharedShape::cuboid(
+            half_extents.x as f32,
+            half_extents.y as f32,
+            half_extents.z as f32,
+        ),
+    )];
     ObjectSpec {
         name: name.to_string(),
         category: "validation".to_string(),
@@ -57,14 +65,8 @@ pub fn box_object(name: &str, half_extents: Vector3<f64>, mass: f64, friction: f
         parts: vec![Part {
             name: "box".to_string(),
             synonyms: Vec::new(),
-            shapes: vec![(
-                Iso::identity(),
-                SharedShape::cuboid(
-                    half_extents.x as f32,
-                    half_extents.y as f32,
-                    half_extents.z as f32,
-                ),
-            )],
+            shapes: shapes.clone(),
+            surface: shapes,
             mass,
             friction,
             albedo: 0.5,
@@ -294,6 +296,7 @@ impl Bench<'_> {
         let radius = 0.014;
         let mut handle = box_object("round handle", Vector3::new(0.01, 0.01, 0.01), 0.3, 0.6);
         handle.parts[0].shapes[0].1 = SharedShape::capsule_x(0.1, radius as f32);
+        handle.parts[0].surface = handle.parts[0].shapes.clone();
         for (case, trace) in [
             (
                 format!("F {force:.0} N/finger, 0.5 kg box"),

@@ -159,3 +159,29 @@ pub fn serve_segmenter(extra: &[&str], env: &[(&str, &str)]) -> (std::process::C
     std::thread::spawn(move || std::io::copy(&mut stderr, &mut std::io::sink()));
     (child, addr.expect("the server prints its address"))
 }
+
+/// An OBJ group of a hexahedron: `corners` are the bottom four counter-clockwise seen from above, then
+/// the top four above them; faces wound outward.
+pub fn hexahedron_obj(group_line: &str, corners: [(f64, f64, f64); 8]) -> String {
+    let mut obj = format!("{group_line}\n");
+    for (x, y, z) in corners {
+        obj += &format!("v {x} {y} {z}\n");
+    }
+    for f in [
+        [1, 3, 2],
+        [1, 4, 3],
+        [5, 6, 7],
+        [5, 7, 8],
+        [1, 2, 6],
+        [1, 6, 5],
+        [2, 3, 7],
+        [2, 7, 6],
+        [3, 4, 8],
+        [3, 8, 7],
+        [4, 1, 5],
+        [4, 5, 8],
+    ] {
+        obj += &format!("f {} {} {}\n", f[0], f[1], f[2]);
+    }
+    obj
+}

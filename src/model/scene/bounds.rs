@@ -32,6 +32,17 @@ pub const OBJECT_RULES: &[Rule] = &[
     rule("rest_rpy[]", Closed(-TURN, TURN), "an angle (rad)"),
     rule("mesh.scale", AboveTo(0.0, 1e3), "a scale factor"),
     rule("mesh.resolution", Int(8, 256), "a VHACD voxel resolution"),
+    // CoACD's own range for its concavity threshold is 0.01–1 (its README).
+    rule(
+        "mesh.threshold",
+        Closed(0.01, 1.0),
+        "a CoACD concavity threshold",
+    ),
+    rule(
+        "mesh.max_pieces",
+        Int(0, 1024),
+        "a number of convex pieces (0: no limit)",
+    ),
     rule("parts[].mass", AboveTo(0.0, 1000.0), "a part's mass (kg)"),
     rule("parts[].density", AboveTo(0.0, 1e5), "a density (kg/m³)"),
     rule(

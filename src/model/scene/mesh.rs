@@ -1,12 +1,12 @@
 //! Imported meshes as objects: OBJ groups/objects (`tobj`) or glTF/GLB named nodes/meshes (`gltf`)
-//! become parts, and each part's triangles are decomposed into convex pieces with parry's VHACD so the
-//! object can be simulated as a dynamic compound (a triangle mesh cannot carry mass or collide robustly
-//! with other meshes in rapier).
+//! become parts. Each part keeps two geometries, as simulators with real assets do: its triangles as
+//! the surface the camera sees, and their convex decomposition ([`super::decompose`], CoACD by default)
+//! as what the engines collide and integrate mass over (a triangle mesh cannot carry mass or collide
+//! robustly with other meshes in rapier).
 //!
-//! VHACD takes 0.1–2 s per part, so decompositions are cached on disk, keyed by a hash of the mesh
-//! file's bytes, the part, the import transform and the VHACD settings: editing the mesh invalidates
-//! the entry, and a damaged entry is recomputed rather than trusted. The cache lives in
-//! `$PARTGRASP_CACHE_DIR`, else `$XDG_CACHE_HOME/partgrasp`, else `~/.cache/partgrasp`.
+//! Decomposition takes 0.1–10 s per part, so it is cached on disk, keyed by the part's geometry after
+//! scale and axes and by the method's settings. The cache lives in `$PARTGRASP_CACHE_DIR`, else
+//! `$XDG_CACHE_HOME/partgrasp`, else `~/.cache/partgrasp`.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -14,9 +14,9 @@ use std::path::{Path, PathBuf};
 use nalgebra::{Matrix4, Point3};
 use parry3d::math::Vector as GVec;
 use parry3d::shape::SharedShape;
-use parry3d::transformation::vhacd::{VHACDParameters, VHACD};
 use serde::{Deserialize, Serialize};
-use xxhash_rust::xxh3::xxh3_64;
+
+use super::decompose::{self, Method, Refused, Settings, TriMesh};
 
 use crate::base::error::{Error, Result};
 use crate::base::math::Iso;
@@ -41,9 +41,31 @@ pub struct MeshSource {
     /// Defaults to `y` for glTF (its convention), `z` for OBJ.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub up: Option<UpAxis>,
+    /// How the parts are made convex: `coacd` (the default) or `vhacd` (no native library).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub decomposer: Option<Method>,
+    /// CoACD's concavity threshold (0.05 unless given): smaller follows the surface more closely.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub threshold: Option<f64>,
+    /// Most convex pieces per part (CoACD; no limit unless given).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_pieces: Option<u32>,
     /// VHACD voxel resolution (64 unless given): higher follows concavities more closely, slower.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub resolution: Option<u32>,
+}
+
+impl MeshSource {
+    /// The decomposition settings the file asks for, defaults filled in.
+    pub fn settings(&self) -> Settings {
+        let d = Settings::default();
+        Settings {
+            method: self.decomposer.unwrap_or(d.method),
+            threshold: self.threshold.unwrap_or(d.threshold),
+            resolution: self.resolution.unwrap_or(d.resolution),
+            max_pieces: self.max_pieces.unwrap_or(d.max_pieces),
+        }
+    }
 }
 
 fn one() -> f64 {
@@ -53,16 +75,34 @@ fn is_one(v: &f64) -> bool {
     *v == 1.0
 }
 
+/// One group of a mesh file, imported: its surface and its convex pieces, object frame.
+pub struct ImportedGroup {
+    /// The triangles as the file has them (after scale and axes): what the camera sees.
+    pub surface: TriMesh,
+    /// The valid convex pieces: what the engines simulate.
+    pub pieces: Vec<(Iso, SharedShape)>,
+    /// Pieces the decomposer made that no engine would take (left out).
+    pub refused: Vec<Refused>,
+}
+
 /// Parts decomposed from one mesh file, taken out one by one while the object's parts are built.
 pub struct ImportedMesh {
     pub file: PathBuf,
-    groups: BTreeMap<String, Vec<(Iso, SharedShape)>>,
+    groups: BTreeMap<String, ImportedGroup>,
 }
 
 impl ImportedMesh {
-    pub fn take(&mut self, name: &str) -> Option<Vec<(Iso, SharedShape)>> {
+    pub fn take(&mut self, name: &str) -> Option<ImportedGroup> {
         self.groups.remove(name)
     }
+    /// How many pieces the decomposer made in each group that no engine would take.
+    pub fn refused_by_group(&self) -> BTreeMap<String, usize> {
+        self.groups
+            .iter()
+            .map(|(name, g)| (name.clone(), g.refused.len()))
+            .collect()
+    }
+
     /// Groups not taken yet.
     pub fn names(&self) -> Vec<String> {
         self.groups.keys().cloned().collect()
@@ -74,14 +114,6 @@ struct Group {
     vertices: Vec<[f64; 3]>,
     triangles: Vec<[u32; 3]>,
 }
-
-#[derive(Serialize, Deserialize)]
-struct CacheEntry {
-    hulls: Vec<Vec<[f32; 3]>>,
-}
-
-/// Bump when the decomposition or its inputs change meaning, so old cache entries are ignored.
-const CACHE_VERSION: u32 = 1;
 
 pub fn cache_dir() -> Option<PathBuf> {
     let env = |k: &str| {
@@ -193,59 +225,35 @@ pub fn import(src: &MeshSource, object_file: &Path) -> Result<ImportedMesh> {
         message,
     })?;
     let up = src.up.unwrap_or(default_up);
-    let resolution = src.resolution.unwrap_or(64);
-    if !(8..=256).contains(&resolution) {
+    let settings = src.settings();
+    if !(8..=256).contains(&settings.resolution) {
         return Err(Error::invalid(
             object_file,
             "mesh.resolution",
             "a VHACD resolution from 8 to 256",
         ));
     }
-    let file_hash = xxh3_64(&bytes);
+    let decomposer = decompose::decomposer(&settings);
     let cache = cache_dir();
     let mut out = BTreeMap::new();
     for (name, g) in groups {
-        let key = format!(
-            "v{CACHE_VERSION}-{file_hash:016x}-{name}-{}-{up:?}-{resolution}",
-            src.scale
-        );
-        let entry = cache.as_ref().map(|d| {
-            d.join("vhacd")
-                .join(format!("{:016x}.json", xxh3_64(key.as_bytes())))
-        });
-        let cached = entry
-            .as_ref()
-            .and_then(|p| std::fs::read(p).ok())
-            .and_then(|b| serde_json::from_slice::<CacheEntry>(&b).ok());
-        let hulls = match cached {
-            Some(c) => c.hulls,
-            None => {
-                let hulls = decompose(&g, src.scale, up, resolution);
-                if let Some(p) = &entry {
-                    // Best effort: a read-only cache only costs time.
-                    let _ = write_atomically(
-                        p,
-                        &CacheEntry {
-                            hulls: hulls.clone(),
-                        },
-                    );
-                }
-                hulls
-            }
-        };
-        let pieces: Vec<_> = hulls
+        let surface = g.in_object_frame(src.scale, up);
+        let d = decompose::decompose_cached(decomposer.as_ref(), &surface, cache.as_deref())
+            .map_err(|why| Error::Mesh {
+                path: file.clone(),
+                message: format!(
+                    "group `{name}`: {} decomposition failed: {why}",
+                    settings.method.name()
+                ),
+            })?;
+        let pieces: Vec<_> = d
+            .pieces
             .iter()
             .filter_map(|h| {
-                // A piece with fewer than 4 non-coplanar points has no volume: MuJoCo refuses it
-                // ("at least 4 vertices required") and rapier gives it no mass. Left out.
-                let as_f64: Vec<nalgebra::Point3<f64>> = h
+                let pts: Vec<GVec> = h
                     .iter()
-                    .map(|p| nalgebra::Point3::new(p[0] as f64, p[1] as f64, p[2] as f64))
+                    .map(|p| GVec::new(p[0] as f32, p[1] as f32, p[2] as f32))
                     .collect();
-                if !super::object::spans_volume(&as_f64) {
-                    return None;
-                }
-                let pts: Vec<GVec> = h.iter().map(|p| GVec::new(p[0], p[1], p[2])).collect();
                 SharedShape::convex_hull(&pts).map(|s| (Iso::identity(), s))
             })
             .collect();
@@ -257,45 +265,38 @@ pub fn import(src: &MeshSource, object_file: &Path) -> Result<ImportedMesh> {
                 ),
             });
         }
-        out.insert(name, pieces);
+        out.insert(
+            name,
+            ImportedGroup {
+                surface,
+                pieces,
+                refused: d.refused,
+            },
+        );
     }
     Ok(ImportedMesh { file, groups: out })
 }
 
-fn write_atomically(path: &Path, entry: &CacheEntry) -> std::io::Result<()> {
-    let dir = path.parent().unwrap_or(Path::new("."));
-    std::fs::create_dir_all(dir)?;
-    let tmp = path.with_extension(format!("tmp{}", std::process::id()));
-    std::fs::write(
-        &tmp,
-        serde_json::to_vec(entry).map_err(std::io::Error::other)?,
-    )?;
-    std::fs::rename(tmp, path)
-}
-
-fn decompose(g: &Group, scale: f64, up: UpAxis, resolution: u32) -> Vec<Vec<[f32; 3]>> {
-    let verts: Vec<GVec> = g
-        .vertices
-        .iter()
-        .map(|&[x, y, z]| {
-            let [x, y, z] = match up {
-                UpAxis::Z => [x, y, z],
-                // +90° about x: file +y becomes our +z.
-                UpAxis::Y => [x, -z, y],
-            };
-            GVec::new((x * scale) as f32, (y * scale) as f32, (z * scale) as f32)
-        })
-        .collect();
-    let params = VHACDParameters {
-        resolution,
-        ..VHACDParameters::default()
-    };
-    let decomposition = VHACD::decompose(&params, &verts, &g.triangles, true);
-    decomposition
-        .compute_exact_convex_hulls(&verts, &g.triangles)
-        .into_iter()
-        .map(|(pts, _)| pts.iter().map(|p| [p.x, p.y, p.z]).collect())
-        .collect()
+impl Group {
+    /// The group in the object frame: scaled to metres, z up.
+    fn in_object_frame(&self, scale: f64, up: UpAxis) -> TriMesh {
+        let vertices = self
+            .vertices
+            .iter()
+            .map(|&[x, y, z]| {
+                let [x, y, z] = match up {
+                    UpAxis::Z => [x, y, z],
+                    // +90° about x: file +y becomes our +z.
+                    UpAxis::Y => [x, -z, y],
+                };
+                [x * scale, y * scale, z * scale]
+            })
+            .collect();
+        TriMesh {
+            vertices,
+            triangles: self.triangles.clone(),
+        }
+    }
 }
 
 fn read_obj(bytes: &[u8]) -> std::result::Result<BTreeMap<String, Group>, String> {

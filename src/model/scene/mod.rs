@@ -5,6 +5,7 @@
 //! described once here and compiled by each physics engine and by the camera.
 
 pub mod bounds;
+pub mod decompose;
 pub mod library;
 pub mod mesh;
 mod object;

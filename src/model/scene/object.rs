@@ -146,7 +146,11 @@ fn default_object_albedo() -> f64 {
 pub struct Part {
     pub name: String,
     pub synonyms: Vec<String>,
+    /// What the engines simulate: convex pieces and primitives.
     pub shapes: Vec<(Iso, SharedShape)>,
+    /// What the camera sees: the same shapes, except that an imported mesh group is seen as its own
+    /// triangles rather than as its convex pieces (a real sensor sees the real surface).
+    pub surface: Vec<(Iso, SharedShape)>,
     pub mass: f64,
     pub friction: f64,
     /// Near-infrared reflectance, 0–1: what the D415's IR imagers see.
@@ -229,6 +233,22 @@ pub(crate) fn spans_volume(points: &[Point3<f64>]) -> bool {
     }
     let normal = (b - a).cross(&(c - a)).normalize();
     farthest(&|p| (p - a).dot(&normal).abs()).is_some_and(|(_, d)| d >= TOL)
+}
+
+/// An imported group's triangles as a shape the camera's rays can hit.
+fn surface_shape(path: &Path, field: &str, mesh: super::decompose::TriMesh) -> Result<SharedShape> {
+    let verts = mesh
+        .vertices
+        .iter()
+        .map(|&v| pt_to_gvec(&Point3::from(v)))
+        .collect();
+    SharedShape::trimesh(verts, mesh.triangles).map_err(|e| {
+        Error::invalid(
+            path,
+            field,
+            format!("a mesh group whose triangles form a valid surface ({e})"),
+        )
+    })
 }
 
 /// Compiles one shape spec into convex pieces / primitives (object frame).
@@ -510,6 +530,17 @@ fn ear_clip(poly: &[[f64; 2]]) -> Option<Vec<Vec<[f64; 2]>>> {
     Some(out)
 }
 
+impl ObjectFile {
+    /// The object file at `path`, parsed and its numbers checked against their ranges.
+    pub fn load(path: &Path) -> Result<Self> {
+        Self::from_toml(&crate::base::error::read_input(path)?, path)
+    }
+
+    pub fn from_toml(text: &str, path: &Path) -> Result<Self> {
+        crate::base::error::parse_toml_bounded(path, text, &[("", super::bounds::OBJECT_RULES)])
+    }
+}
+
 impl ObjectSpec {
     pub fn load(path: &Path) -> Result<Self> {
         Self::from_toml(&crate::base::error::read_input(path)?, path)
@@ -517,12 +548,7 @@ impl ObjectSpec {
 
     /// An object from the text of `path` (errors name `path`; meshes are relative to it).
     pub fn from_toml(text: &str, path: &Path) -> Result<Self> {
-        let file: ObjectFile = crate::base::error::parse_toml_bounded(
-            path,
-            text,
-            &[("", super::bounds::OBJECT_RULES)],
-        )?;
-        Self::from_file(&file, path)
+        Self::from_file(&ObjectFile::from_toml(text, path)?, path)
     }
 
     /// Builds an object from its parsed file; `path` names the file in errors and anchors relative
@@ -578,6 +604,7 @@ impl ObjectSpec {
             for (k, s) in p.shapes.iter().enumerate() {
                 shapes.extend(compile_shape(path, &field(&format!("shapes[{k}]")), s)?);
             }
+            let mut surface = shapes.clone();
             if let Some(imported) = mesh_parts.as_mut() {
                 let groups = if p.mesh_groups.is_empty() {
                     vec![p.name.clone()]
@@ -586,7 +613,13 @@ impl ObjectSpec {
                 };
                 for g in &groups {
                     match imported.take(g) {
-                        Some(pieces) => shapes.extend(pieces),
+                        Some(group) => {
+                            shapes.extend(group.pieces);
+                            surface.push((
+                                Iso::identity(),
+                                surface_shape(path, &field("mesh_groups"), group.surface)?,
+                            ));
+                        }
                         // A part named only for its shapes is fine; a named group must exist.
                         None if !p.mesh_groups.is_empty() || p.shapes.is_empty() => {
                             return Err(Error::invalid(
@@ -636,6 +669,7 @@ impl ObjectSpec {
                 name: p.name.clone(),
                 synonyms: p.synonyms.clone(),
                 shapes,
+                surface,
                 mass,
                 friction: p.friction.unwrap_or(file.friction),
                 albedo,

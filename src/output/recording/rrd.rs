@@ -43,30 +43,9 @@ type TriangleMesh = (Vec<[f32; 3]>, Vec<[u32; 3]>);
 
 /// A shape as a triangle mesh in the frame `pose` is given in.
 fn mesh_of(pose: &Iso, shape: &SharedShape) -> Option<TriangleMesh> {
-    let (vertices, triangles): (Vec<parry3d::math::Vector>, Vec<[u32; 3]>) =
-        if let Some(c) = shape.as_cuboid() {
-            c.to_trimesh()
-        } else if let Some(c) = shape.as_cylinder() {
-            c.to_trimesh(24)
-        } else if let Some(c) = shape.as_capsule() {
-            c.to_trimesh(12, 6)
-        } else if let Some(b) = shape.as_ball() {
-            b.to_trimesh(12, 8)
-        } else if let Some(p) = shape.as_convex_polyhedron() {
-            p.to_trimesh()
-        } else if let Some(m) = shape.as_trimesh() {
-            (m.vertices().to_vec(), m.indices().to_vec())
-        } else {
-            return None;
-        };
-    let positions = vertices
-        .iter()
-        .map(|v| {
-            let p = pose * nalgebra::Point3::new(v.x as f64, v.y as f64, v.z as f64);
-            [p.x as f32, p.y as f32, p.z as f32]
-        })
-        .collect();
-    Some((positions, triangles))
+    let m = crate::model::scene::decompose::TriMesh::of_shape(pose, shape, 24)?;
+    let positions = m.vertices.iter().map(|v| v.map(|c| c as f32)).collect();
+    Some((positions, m.triangles))
 }
 
 /// One mesh of several posed shapes, colored `rgb`.
@@ -181,7 +160,7 @@ fn log_static(
         rec.log_static("world/table", &m).map_err(log_err)?;
     }
     for (i, part) in object.parts.iter().enumerate() {
-        if let Some(m) = mesh_archetype(&part.shapes, PART_COLORS[i % PART_COLORS.len()]) {
+        if let Some(m) = mesh_archetype(&part.surface, PART_COLORS[i % PART_COLORS.len()]) {
             rec.log_static(format!("world/object/{}", part.name), &m)
                 .map_err(log_err)?;
         }

@@ -299,7 +299,7 @@ impl SceneGeometry {
             Surface::plain(HitLabel::Table, scene.layout.table.albedo as f32),
         ));
         for (pi, part) in scene.object.parts.iter().enumerate() {
-            for (local, shape) in &part.shapes {
+            for (local, shape) in &part.surface {
                 items.push((
                     world_from_object * local,
                     shape.clone(),
