@@ -4,9 +4,9 @@
 //! as what the engines collide and integrate mass over (a triangle mesh cannot carry mass or collide
 //! robustly with other meshes in rapier).
 //!
-//! Decomposition takes 0.1–10 s per part, so it is cached on disk, keyed by the part's geometry after
-//! scale and axes and by the method's settings. The cache lives in `$PARTGRASP_CACHE_DIR`, else
-//! `$XDG_CACHE_HOME/partgrasp`, else `~/.cache/partgrasp`.
+//! CoACD takes 0.1 s to ~2 min per object (a teapot's 10 pieces: 110 s), so decompositions are cached
+//! on disk, keyed by the part's geometry after scale and axes and by the method's settings. The cache
+//! lives in `$PARTGRASP_CACHE_DIR`, else `$XDG_CACHE_HOME/partgrasp`, else `~/.cache/partgrasp`.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
