@@ -316,16 +316,7 @@ fn surface_distance(surface: &parry3d::shape::SharedShape, p: [f64; 3]) -> f64 {
 /// The source colored by part (top row) and the pieces colored one by one (bottom row).
 fn render(object: &ObjectSpec, png: &Path) -> Result<()> {
     use super::preview::Row;
-    let source: Row = object
-        .parts
-        .iter()
-        .enumerate()
-        .flat_map(|(pi, p)| {
-            p.surface
-                .iter()
-                .map(move |(l, s)| (*l, s.clone(), pi as u16))
-        })
-        .collect();
+    let source = super::preview::surface_by_part(object);
     let pieces: Row = object
         .parts
         .iter()

@@ -24,7 +24,18 @@ pub type Row = Vec<(Iso, SharedShape, u16)>;
 
 /// Renders `object` colored by part and writes an RGB PNG; returns (part name, color) for a legend.
 pub fn write_part_png(object: &ObjectSpec, path: &Path) -> Result<Vec<(String, [u8; 3])>> {
-    let row: Row = object
+    write_rows_png(object, &[surface_by_part(object)], path)?;
+    Ok(object
+        .parts
+        .iter()
+        .enumerate()
+        .map(|(i, p)| (p.name.clone(), color(i)))
+        .collect())
+}
+
+/// What the camera sees of `object`, colored by part.
+pub fn surface_by_part(object: &ObjectSpec) -> Row {
+    object
         .parts
         .iter()
         .enumerate()
@@ -33,14 +44,7 @@ pub fn write_part_png(object: &ObjectSpec, path: &Path) -> Result<Vec<(String, [
                 .iter()
                 .map(move |(local, shape)| (*local, shape.clone(), pi as u16))
         })
-        .collect();
-    write_rows_png(object, &[row], path)?;
-    Ok(object
-        .parts
-        .iter()
-        .enumerate()
-        .map(|(i, p)| (p.name.clone(), color(i)))
-        .collect())
+        .collect()
 }
 
 /// The color of index `i`.
