@@ -140,7 +140,8 @@ fn a_degenerate_piece_from_any_decomposer_is_refused_before_an_engine_sees_it() 
         None,
     )
     .unwrap();
-    assert_eq!(d.pieces, vec![tetra]);
+    let kept: Vec<_> = d.pieces.iter().map(|p| p.points.clone()).collect();
+    assert_eq!(kept, vec![tetra]);
     assert_eq!(
         d.refused,
         vec![Refused::Flat, Refused::Flat, Refused::NotFinite]

@@ -72,38 +72,22 @@ pub fn check(path: &Path, png: Option<&Path>) -> Result<ObjectCheck> {
         Some(m) => m.settings().method.name().to_string(),
         None => "primitives".to_string(),
     };
-    let refused = match &file.mesh {
-        Some(m) => crate::model::scene::mesh::import(m, path)?.refused_by_group(),
-        None => Default::default(),
-    };
     let (lo, hi) = object.aabb(&nalgebra::UnitQuaternion::identity());
     let longest = (hi - lo).max();
     let voxel = (longest / VOXELS_ACROSS).max(4e-4);
     let mut whole_source = TriMesh::default();
     let mut whole_pieces = TriMesh::default();
     let mut parts = Vec::new();
-    for (pi, part) in object.parts.iter().enumerate() {
-        let source = triangles(&part.surface);
-        let pieces = triangles(&part.shapes);
+    for part in &object.parts {
+        let source = TriMesh::of_shapes(&part.surface, |_| SECTIONS);
+        let pieces = TriMesh::of_shapes(&part.shapes, |_| SECTIONS);
         whole_source.append(&source);
         whole_pieces.append(&pieces);
-        let groups = &file.parts[pi];
-        let refused_here = if groups.mesh_groups.is_empty() {
-            refused.get(&part.name).copied().unwrap_or(0)
-        } else {
-            groups
-                .mesh_groups
-                .iter()
-                .map(|g| refused.get(g).copied().unwrap_or(0))
-                .sum()
-        };
-        parts.push(part_check(part, &source, &pieces, voxel, refused_here));
+        parts.push(part_check(part, &source, &pieces, voxel));
     }
     let holes = |m: &TriMesh| {
         let (lo, hi) = m.bounds();
-        let mut g = Grid::covering(lo, hi, voxel);
-        g.fill(m);
-        g.betti()[1]
+        Grid::solid(lo, hi, voxel, m).betti()[1]
     };
     if let Some(png) = png {
         render(&object, png)?;
@@ -118,22 +102,11 @@ pub fn check(path: &Path, png: Option<&Path>) -> Result<ObjectCheck> {
     })
 }
 
-fn triangles(shapes: &[(Iso, parry3d::shape::SharedShape)]) -> TriMesh {
-    let mut out = TriMesh::default();
-    for (pose, shape) in shapes {
-        if let Some(m) = TriMesh::of_shape(pose, shape, SECTIONS) {
-            out.append(&m);
-        }
-    }
-    out
-}
-
 fn part_check(
     part: &crate::model::scene::Part,
     source: &TriMesh,
     pieces: &TriMesh,
     voxel: f64,
-    refused: usize,
 ) -> PartCheck {
     let (lo, hi) = {
         let (a, b) = source.bounds();
@@ -150,12 +123,10 @@ fn part_check(
     let thinnest = extent.iter().copied().fold(f64::INFINITY, f64::min);
     let floor = (extent.iter().product::<f64>() / 4e6).cbrt();
     let voxel = voxel.min(thinnest / 24.0).max(floor).max(1e-5);
-    let grid = |m: &TriMesh| {
-        let mut g = Grid::covering(lo, hi, voxel);
-        g.fill(m);
-        g
-    };
-    let (solid, union) = (grid(source), grid(pieces));
+    let (solid, union) = (
+        Grid::solid(lo, hi, voxel, source),
+        Grid::solid(lo, hi, voxel, pieces),
+    );
     let solids: Vec<Solid> = part.shapes.iter().filter_map(Solid::of).collect();
     let surface = triangle_shape(source);
     // A piece's surface point inside the source solid is a cut face between pieces, not an error.
@@ -176,7 +147,7 @@ fn part_check(
     PartCheck {
         part: part.name.clone(),
         pieces: part.shapes.len(),
-        refused,
+        refused: part.refused_pieces,
         source_cm3: solid.volume() * 1e6,
         pieces_cm3: union.volume() * 1e6,
         volume_ratio: union.volume() / solid.volume().max(f64::MIN_POSITIVE),

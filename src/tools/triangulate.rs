@@ -33,12 +33,7 @@ pub fn part_meshes(object: &ObjectSpec, edge: f64) -> Vec<(String, TriMesh)> {
         .parts
         .iter()
         .map(|part| {
-            let mut mesh = TriMesh::default();
-            for (pose, shape) in &part.shapes {
-                if let Some(m) = TriMesh::of_shape(pose, shape, sections(shape, edge)) {
-                    mesh.append(&m);
-                }
-            }
+            let mut mesh = TriMesh::of_shapes(&part.shapes, |s| sections(s, edge));
             mesh.subdivide(edge);
             (part.name.clone(), mesh)
         })

@@ -67,6 +67,7 @@ pub fn box_object(name: &str, half_extents: Vector3<f64>, mass: f64, friction: f
             synonyms: Vec::new(),
             shapes: shapes.clone(),
             surface: shapes,
+            refused_pieces: 0,
             mass,
             friction,
             albedo: 0.5,

@@ -12,7 +12,6 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use nalgebra::{Matrix4, Point3};
-use parry3d::math::Vector as GVec;
 use parry3d::shape::SharedShape;
 use serde::{Deserialize, Serialize};
 
@@ -95,25 +94,14 @@ impl ImportedMesh {
     pub fn take(&mut self, name: &str) -> Option<ImportedGroup> {
         self.groups.remove(name)
     }
-    /// How many pieces the decomposer made in each group that no engine would take.
-    pub fn refused_by_group(&self) -> BTreeMap<String, usize> {
-        self.groups
-            .iter()
-            .map(|(name, g)| (name.clone(), g.refused.len()))
-            .collect()
-    }
-
     /// Groups not taken yet.
     pub fn names(&self) -> Vec<String> {
         self.groups.keys().cloned().collect()
     }
 }
 
-/// Triangles of one named group, in metres, z up.
-struct Group {
-    vertices: Vec<[f64; 3]>,
-    triangles: Vec<[u32; 3]>,
-}
+/// Triangles of one named group, as the file has them.
+type Group = TriMesh;
 
 pub fn cache_dir() -> Option<PathBuf> {
     let env = |k: &str| {
@@ -237,7 +225,7 @@ pub fn import(src: &MeshSource, object_file: &Path) -> Result<ImportedMesh> {
     let cache = cache_dir();
     let mut out = BTreeMap::new();
     for (name, g) in groups {
-        let surface = g.in_object_frame(src.scale, up);
+        let surface = in_object_frame(g, src.scale, up);
         let d = decompose::decompose_cached(decomposer.as_ref(), &surface, cache.as_deref())
             .map_err(|why| Error::Mesh {
                 path: file.clone(),
@@ -248,14 +236,8 @@ pub fn import(src: &MeshSource, object_file: &Path) -> Result<ImportedMesh> {
             })?;
         let pieces: Vec<_> = d
             .pieces
-            .iter()
-            .filter_map(|h| {
-                let pts: Vec<GVec> = h
-                    .iter()
-                    .map(|p| GVec::new(p[0] as f32, p[1] as f32, p[2] as f32))
-                    .collect();
-                SharedShape::convex_hull(&pts).map(|s| (Iso::identity(), s))
-            })
+            .into_iter()
+            .map(|p| (Iso::identity(), p.shape))
             .collect();
         if pieces.is_empty() {
             return Err(Error::Mesh {
@@ -277,26 +259,18 @@ pub fn import(src: &MeshSource, object_file: &Path) -> Result<ImportedMesh> {
     Ok(ImportedMesh { file, groups: out })
 }
 
-impl Group {
-    /// The group in the object frame: scaled to metres, z up.
-    fn in_object_frame(&self, scale: f64, up: UpAxis) -> TriMesh {
-        let vertices = self
-            .vertices
-            .iter()
-            .map(|&[x, y, z]| {
-                let [x, y, z] = match up {
-                    UpAxis::Z => [x, y, z],
-                    // +90° about x: file +y becomes our +z.
-                    UpAxis::Y => [x, -z, y],
-                };
-                [x * scale, y * scale, z * scale]
-            })
-            .collect();
-        TriMesh {
-            vertices,
-            triangles: self.triangles.clone(),
-        }
+/// A group in the object frame: scaled to metres, z up.
+fn in_object_frame(mut g: Group, scale: f64, up: UpAxis) -> TriMesh {
+    for v in &mut g.vertices {
+        let [x, y, z] = *v;
+        let [x, y, z] = match up {
+            UpAxis::Z => [x, y, z],
+            // +90° about x: file +y becomes our +z.
+            UpAxis::Y => [x, -z, y],
+        };
+        *v = [x * scale, y * scale, z * scale];
     }
+    g
 }
 
 fn read_obj(bytes: &[u8]) -> std::result::Result<BTreeMap<String, Group>, String> {
@@ -315,10 +289,7 @@ fn read_obj(bytes: &[u8]) -> std::result::Result<BTreeMap<String, Group>, String
         if m.mesh.indices.is_empty() {
             continue;
         }
-        let g = groups.entry(m.name.clone()).or_insert(Group {
-            vertices: Vec::new(),
-            triangles: Vec::new(),
-        });
+        let g = groups.entry(m.name.clone()).or_default();
         if g.vertices.len() + m.mesh.positions.len() / 3 > MAX_MESH_VERTICES {
             return Err(format!(
                 "more than the {MAX_MESH_VERTICES} vertices a mesh may have (decimate it)"
@@ -463,10 +434,7 @@ fn read_gltf(bytes: &[u8], file: &Path) -> std::result::Result<BTreeMap<String, 
                 .or(mesh.name())
                 .map(str::to_string)
                 .unwrap_or_else(|| format!("node{}", node.index()));
-            let g = groups.entry(name).or_insert(Group {
-                vertices: Vec::new(),
-                triangles: Vec::new(),
-            });
+            let g = groups.entry(name).or_default();
             for prim in mesh.primitives() {
                 if prim.mode() != gltf::mesh::Mode::Triangles {
                     continue;

@@ -151,6 +151,8 @@ pub struct Part {
     /// What the camera sees: the same shapes, except that an imported mesh group is seen as its own
     /// triangles rather than as its convex pieces (a real sensor sees the real surface).
     pub surface: Vec<(Iso, SharedShape)>,
+    /// Pieces its mesh groups' decomposition made that no engine would take (left out of `shapes`).
+    pub refused_pieces: usize,
     pub mass: f64,
     pub friction: f64,
     /// Near-infrared reflectance, 0–1: what the D415's IR imagers see.
@@ -605,6 +607,7 @@ impl ObjectSpec {
                 shapes.extend(compile_shape(path, &field(&format!("shapes[{k}]")), s)?);
             }
             let mut surface = shapes.clone();
+            let mut refused_pieces = 0;
             if let Some(imported) = mesh_parts.as_mut() {
                 let groups = if p.mesh_groups.is_empty() {
                     vec![p.name.clone()]
@@ -615,6 +618,7 @@ impl ObjectSpec {
                     match imported.take(g) {
                         Some(group) => {
                             shapes.extend(group.pieces);
+                            refused_pieces += group.refused.len();
                             surface.push((
                                 Iso::identity(),
                                 surface_shape(path, &field("mesh_groups"), group.surface)?,
@@ -670,6 +674,7 @@ impl ObjectSpec {
                 synonyms: p.synonyms.clone(),
                 shapes,
                 surface,
+                refused_pieces,
                 mass,
                 friction: p.friction.unwrap_or(file.friction),
                 albedo,

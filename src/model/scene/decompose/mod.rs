@@ -105,6 +105,21 @@ impl TriMesh {
         }
     }
 
+    /// The surfaces of posed shapes as one mesh, each curved shape with `sections(shape)` facets
+    /// around (shapes with no surface left out).
+    pub fn of_shapes(
+        shapes: &[(Iso, SharedShape)],
+        sections: impl Fn(&SharedShape) -> u32,
+    ) -> TriMesh {
+        let mut out = TriMesh::default();
+        for (pose, shape) in shapes {
+            if let Some(m) = TriMesh::of_shape(pose, shape, sections(shape)) {
+                out.append(&m);
+            }
+        }
+        out
+    }
+
     /// Adds `other`'s triangles to these.
     pub fn append(&mut self, other: &TriMesh) {
         let base = self.vertices.len() as u32;
@@ -244,8 +259,9 @@ pub enum Refused {
     TooSmall,
 }
 
-/// A piece every engine accepts: finite, at least 4 non-coplanar points, a hull of some volume.
-pub fn validate_piece(points: &[[f64; 3]]) -> std::result::Result<f64, Refused> {
+/// A piece every engine accepts — finite, at least 4 non-coplanar points, a hull of some volume — as
+/// its convex hull.
+pub fn validate_piece(points: &[[f64; 3]]) -> std::result::Result<SharedShape, Refused> {
     if points.iter().flatten().any(|c| !c.is_finite()) {
         return Err(Refused::NotFinite);
     }
@@ -257,19 +273,23 @@ pub fn validate_piece(points: &[[f64; 3]]) -> std::result::Result<f64, Refused> 
         .iter()
         .map(|p| parry3d::math::Vector::new(p.x as f32, p.y as f32, p.z as f32))
         .collect();
-    let volume =
-        SharedShape::convex_hull(&hull).map_or(0.0, |s| s.mass_properties(1.0).mass() as f64);
-    if volume < MIN_PIECE_VOLUME {
-        return Err(Refused::TooSmall);
-    }
-    Ok(volume)
+    SharedShape::convex_hull(&hull)
+        .filter(|s| s.mass_properties(1.0).mass() as f64 >= MIN_PIECE_VOLUME)
+        .ok_or(Refused::TooSmall)
+}
+
+/// A valid piece: the points the decomposer gave and their hull.
+#[derive(Clone)]
+pub struct Piece {
+    pub points: Vec<[f64; 3]>,
+    pub shape: SharedShape,
 }
 
 /// The pieces of one part and what was refused on the way.
-#[derive(Debug, Clone, Default)]
+#[derive(Clone, Default)]
 pub struct Decomposition {
     /// Valid pieces only (see [`validate_piece`]).
-    pub pieces: Vec<Vec<[f64; 3]>>,
+    pub pieces: Vec<Piece>,
     /// Pieces the method produced that no engine would take, and why.
     pub refused: Vec<Refused>,
     /// Whether it came from the cache.
@@ -338,9 +358,9 @@ pub fn decompose_cached(
         cached: was_cached,
         ..Decomposition::default()
     };
-    for piece in raw {
-        match validate_piece(&piece) {
-            Ok(_) => out.pieces.push(piece),
+    for points in raw {
+        match validate_piece(&points) {
+            Ok(shape) => out.pieces.push(Piece { points, shape }),
             Err(why) => out.refused.push(why),
         }
     }
@@ -374,16 +394,19 @@ mod tests {
     #[test]
     fn a_piece_needs_four_non_coplanar_finite_points_and_some_volume() {
         assert!(validate_piece(&tetra(0.01)).is_ok());
-        assert_eq!(validate_piece(&tetra(0.01)[..3]), Err(Refused::Flat));
+        assert_eq!(validate_piece(&tetra(0.01)[..3]).err(), Some(Refused::Flat));
         let mut flat = tetra(0.01);
         flat[3] = [0.005, 0.005, 0.0];
-        assert_eq!(validate_piece(&flat), Err(Refused::Flat));
+        assert_eq!(validate_piece(&flat).err(), Some(Refused::Flat));
         let mut nan = tetra(0.01);
         nan[1][0] = f64::NAN;
-        assert_eq!(validate_piece(&nan), Err(Refused::NotFinite));
+        assert_eq!(validate_piece(&nan).err(), Some(Refused::NotFinite));
         // 1e-3 m edges: 1.7e-10 m³ passes; 5e-4 m: 2e-11 m³ does not.
         assert!(validate_piece(&tetra(1.0e-3)).is_ok());
-        assert_eq!(validate_piece(&tetra(5.0e-4)), Err(Refused::TooSmall));
+        assert_eq!(
+            validate_piece(&tetra(5.0e-4)).err(),
+            Some(Refused::TooSmall)
+        );
     }
 
     #[test]

@@ -35,6 +35,13 @@ impl Grid {
         }
     }
 
+    /// The voxels of `lo`–`hi` whose centres `mesh` encloses (see [`Grid::fill`]).
+    pub fn solid(lo: [f64; 3], hi: [f64; 3], voxel: f64, mesh: &TriMesh) -> Grid {
+        let mut g = Grid::covering(lo, hi, voxel);
+        g.fill(mesh);
+        g
+    }
+
     pub fn index(&self, i: usize, j: usize, k: usize) -> usize {
         (k * self.dims[1] + j) * self.dims[0] + i
     }
@@ -262,9 +269,7 @@ mod tests {
             all.append(m);
         }
         let (lo, hi) = all.bounds();
-        let mut g = Grid::covering(lo, hi, voxel);
-        g.fill(&all);
-        g
+        Grid::solid(lo, hi, voxel, &all)
     }
 
     fn shape(pose: Iso, s: SharedShape) -> TriMesh {
