@@ -1,5 +1,6 @@
 //! Depth-sensor hot paths on the table + mug + robot scene the episode captures, at the D415's 848×480:
-//! ray casting, the ideal, analytic and active-stereo models, and census/SGM matching alone.
+//! ray casting, the ideal, analytic and active-stereo models, census/SGM matching alone, and the check
+//! of what a capture misses (`coverage`, once per view of every episode).
 //!
 //! Run: `cargo bench --bench sensor` (targets: analytic ≥ 30 frames/s, active stereo ≥ 5 frames/s on
 //! 2 cores).
@@ -11,8 +12,8 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use partgrasp::model::scene::Scene;
 use partgrasp::run::scenario::Scenario;
 use partgrasp::stage::sensor::{
-    ActiveStereoD415, AnalyticD415, CameraSpec, DepthSensor, IdealDepthCamera, RayImage,
-    SceneGeometry,
+    coverage, ActiveStereoD415, AnalyticD415, CameraSpec, CoverageRule, DepthSensor,
+    IdealDepthCamera, RayImage, SceneGeometry,
 };
 
 fn benches(c: &mut Criterion) {
@@ -44,6 +45,16 @@ fn benches(c: &mut Criterion) {
     g.bench_function("census_sgm_only", |b| {
         b.iter(|| stereo.match_pair(&views[0].pixels, &views[1].pixels))
     });
+    let (frame, _) = analytic.capture(&geometry, &camera, 0);
+    let rule = CoverageRule {
+        min_z: stereo_rig.min_z(),
+        band: 0.02,
+        table_height: s.layout.table.top_height,
+        min_height: partgrasp::stage::sensor::coverage::ABOVE_TABLE,
+        workspace_center: s.layout.workspace.center_xy,
+        workspace_radius: 0.35,
+    };
+    g.bench_function("coverage", |b| b.iter(|| coverage(&frame, &camera, &rule)));
     g.finish();
 }
 

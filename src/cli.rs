@@ -235,6 +235,43 @@ pub enum ObjectsCommand {
         #[arg(long, default_value = "scenes/objects-mesh")]
         out: PathBuf,
     },
+    /// Import a mesh file (OBJ, glTF/GLB) as an object: detects its unit (a household object is 2-60 cm)
+    /// and its resting pose (the stable hull face most likely landed on), asks when either is
+    /// ambiguous (or, with no terminal, says which flag settles it), writes <out>/<name>.toml with
+    /// masses from --density, decomposes the parts and writes a preview, <out>/<name>.png.
+    Import {
+        /// The mesh file: its groups (OBJ) or named nodes/meshes (glTF) become parts.
+        mesh: PathBuf,
+        /// The object's name (and file stem).
+        #[arg(long)]
+        name: String,
+        /// Name the part a group becomes: GROUP=part (repeat; groups sharing a name make one part).
+        #[arg(long = "part", value_parser = parse_part)]
+        parts: Vec<(String, String)>,
+        /// The file's length unit (default: detected).
+        #[arg(long, value_enum)]
+        unit: Option<partgrasp::tools::import::Unit>,
+        /// The file's axis that points up, standing as the file has it (default: detected).
+        #[arg(long, value_enum)]
+        up: Option<partgrasp::model::scene::mesh::UpAxis>,
+        /// Density of every part (kg/m³): water 1000, ABS 1050, ceramic 2400, glass 2500, steel 7850.
+        #[arg(long, default_value_t = 1000.0)]
+        density: f64,
+        /// Coulomb friction of its surfaces.
+        #[arg(long, default_value_t = 0.5)]
+        friction: f64,
+        /// The object's category (default: its name).
+        #[arg(long)]
+        category: Option<String>,
+        /// How the parts are made convex (default: coacd).
+        #[arg(long, value_enum)]
+        decomposer: Option<partgrasp::model::scene::decompose::Method>,
+        #[arg(long, default_value = "scenes/objects")]
+        out: PathBuf,
+        /// Overwrite <out>/<name>.toml if it exists.
+        #[arg(long)]
+        force: bool,
+    },
     /// Write object files from the category generators: the reference instance, or a seeded variant.
     Generate {
         /// Categories (default: all 20 reference objects).
@@ -363,5 +400,13 @@ fn fraction(text: &str) -> Result<f64, String> {
     match text.trim().parse::<f64>() {
         Ok(v) if (0.0..=1.0).contains(&v) => Ok(v),
         _ => Err(format!("expected a number in [0, 1], not {text:?}")),
+    }
+}
+
+/// `GROUP=part` of `objects import --part`.
+fn parse_part(s: &str) -> Result<(String, String), String> {
+    match s.split_once('=') {
+        Some((g, p)) if !g.is_empty() && !p.is_empty() => Ok((g.to_string(), p.to_string())),
+        _ => Err(format!("`{s}`: expected GROUP=part")),
     }
 }

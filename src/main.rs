@@ -402,6 +402,40 @@ fn objects(command: ObjectsCommand) -> Result<()> {
                 println!("wrote {} and {}", obj.display(), toml.display());
             }
         }
+        ObjectsCommand::Import {
+            mesh,
+            name,
+            parts,
+            unit,
+            up,
+            density,
+            friction,
+            category,
+            decomposer,
+            out,
+            force,
+        } => {
+            let request = tools::import::ImportRequest {
+                mesh,
+                name,
+                parts,
+                unit,
+                up,
+                density,
+                category,
+                friction,
+                decomposer,
+                out,
+                force,
+            };
+            let mut ask = ask_at_terminal;
+            let interactive = std::io::IsTerminal::is_terminal(&std::io::stdin());
+            let asker: Option<tools::import::Asker> =
+                if interactive { Some(&mut ask) } else { None };
+            let done = tools::import::import(&request, asker)?;
+            print!("{}", done.report);
+            println!("wrote {} and {}", done.toml.display(), done.png.display());
+        }
         ObjectsCommand::Show { object, dir, out } => {
             let path = object_path(&object, &dir);
             let o = ObjectSpec::load(&path)?;
@@ -437,6 +471,20 @@ fn objects(command: ObjectsCommand) -> Result<()> {
 }
 
 /// An object name (a file stem in `dir`), or a path to an object TOML.
+/// Asks on the terminal which reading of an ambiguous input is meant (None: no answer).
+fn ask_at_terminal(q: &tools::import::Question) -> Option<usize> {
+    use std::io::Write as _;
+    eprintln!("the {} is ambiguous ({} settles it):", q.what, q.flag);
+    for (k, c) in q.choices.iter().enumerate() {
+        eprintln!("  {}) {c}", k + 1);
+    }
+    eprint!("which? [1-{}] ", q.choices.len());
+    std::io::stderr().flush().ok()?;
+    let mut line = String::new();
+    std::io::stdin().read_line(&mut line).ok()?;
+    line.trim().parse::<usize>().ok()?.checked_sub(1)
+}
+
 fn object_path(object: &str, dir: &Path) -> std::path::PathBuf {
     if object.ends_with(".toml") {
         object.into()

@@ -91,6 +91,15 @@ pub enum Error {
         reason: String,
         detail: String,
     },
+    /// An input could be read more than one way and nothing says which (`objects import`: a mesh's
+    /// unit or up axis); `flag` is how to say.
+    #[error("{path}: the {what} is ambiguous: {choices}; pass {flag}")]
+    Ambiguous {
+        path: PathBuf,
+        what: String,
+        choices: String,
+        flag: String,
+    },
     /// Writing results failed.
     #[error("cannot write {path}: {source}")]
     Write {

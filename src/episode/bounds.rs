@@ -345,6 +345,27 @@ pub const SETTINGS_RULES: &[Rule] = &[
         "an angle (rad)",
     ),
     rule("motion.transit_rise", Closed(0.0, 1.0), "a height (m)"),
+    rule(
+        "motion.observe_rim_band",
+        AboveTo(0.0, 0.5),
+        "a depth band (m)",
+    ),
+    rule(
+        "motion.observe_rim_pixels",
+        Int(1, 10_000_000),
+        "a pixel count",
+    ),
+    rule(
+        "motion.observe_edge_pixels",
+        Int(1, 10_000_000),
+        "a pixel count",
+    ),
+    rule(
+        "motion.observe_backoff",
+        AboveTo(0.0, 1.0),
+        "a distance (m)",
+    ),
+    rule("motion.observe_max_backoffs", Int(0, 10), "a count"),
     // invariants
     rule(
         "invariants.max_penetration",

@@ -144,18 +144,15 @@ impl std::fmt::Debug for RobotRig {
 impl RobotRig {
     pub fn new(mut robot: Robot, layout: &Layout) -> Result<Self> {
         robot.world_from_base = layout.world_from_robot_base * robot.mount_from_base;
-        let o = robot.observe;
-        let base = robot.world_from_base;
-        let target = base * Point3::from(o.target);
-        let view = base.rotation * Vector3::new(o.tilt.sin(), 0.0, -o.tilt.cos());
-        let camera_rot = rotation_from_zy(&view, &(base.rotation * -Vector3::x()));
-        let world_from_camera =
-            Iso::from_parts((target - view * o.distance).coords.into(), camera_rot);
-        let world_from_tcp = world_from_camera * robot.tcp_from_camera().inverse();
-        let base_from_tcp = base.inverse() * world_from_tcp;
         let seed = robot.arm_q(&robot.home);
         let ik: std::sync::Arc<dyn InverseKinematics + Send + Sync> = robot.ik()?.into();
-        let arm_q = ik.solve(&robot.model, &robot.arm, &base_from_tcp, &seed, 0)?;
+        let arm_q = ik.solve(
+            &robot.model,
+            &robot.arm,
+            &base_from_observing_tcp(&robot, 0.0),
+            &seed,
+            0,
+        )?;
         let observe_q = robot.with_hand(&arm_q, &robot.open_hand());
         let (hand, finger_links) = match robot.dexterous() {
             None => (
@@ -179,6 +176,32 @@ impl RobotRig {
             ik,
         })
     }
+}
+
+impl RobotRig {
+    /// The arm's joints at the observation pose backed off `extra` (m) along the camera's view axis
+    /// (same target, same tilt), by IK from the arm joints `seed`.
+    pub fn observe_arm_backed_off(&self, extra: f64, seed: &[f64]) -> Result<Vec<f64>> {
+        let robot = &self.robot;
+        let target = base_from_observing_tcp(robot, extra);
+        self.ik.solve(&robot.model, &robot.arm, &target, seed, 0)
+    }
+}
+
+/// base_from_tcp with the camera at the robot's observation pose, `extra` (m) farther back along its
+/// view axis.
+fn base_from_observing_tcp(robot: &Robot, extra: f64) -> Iso {
+    let o = robot.observe;
+    let base = robot.world_from_base;
+    let target = base * Point3::from(o.target);
+    let view = base.rotation * Vector3::new(o.tilt.sin(), 0.0, -o.tilt.cos());
+    let camera_rot = rotation_from_zy(&view, &(base.rotation * -Vector3::x()));
+    let world_from_camera = Iso::from_parts(
+        (target - view * (o.distance + extra)).coords.into(),
+        camera_rot,
+    );
+    let world_from_tcp = world_from_camera * robot.tcp_from_camera().inverse();
+    base.inverse() * world_from_tcp
 }
 
 /// Why an episode ends before its verdict.

@@ -5,6 +5,7 @@
 use super::*;
 use crate::model::contact::Contact;
 use crate::model::observation::{DepthFrame, GroundTruth, PartMask, PointCloud};
+use crate::stage::sensor::coverage::{coverage, CoverageRule, ABOVE_TABLE};
 
 /// What every step of one episode reads: the episode, its scene, the target part, the settings.
 pub(super) struct Context<'a> {
@@ -306,13 +307,72 @@ fn perceive_and_plan(
     cx: &Context,
     rec: &mut EpisodeRecord,
 ) -> StageResult<(Iso, ChosenGrasp)> {
-    let capture = capture(ex, cx, rec)?;
-    if cx.resources.stop_after_capture {
-        return Err(Stop::Finished);
-    }
-    let mask = segment(ex, cx, &capture, rec)?;
+    let (capture, mask) = observe_part(ex, cx, rec)?;
     let chosen = propose_and_plan(ex, cx, &capture, &mask, rec)?;
     Ok((capture.object_at_capture, chosen))
+}
+
+/// Capture and segment, looking again from farther back along the view axis when the capture misses
+/// part of the object: at once when it shows the rim of something nearer than the camera's min-Z;
+/// when the object runs out of the view, only if the part was not found in it (what the camera
+/// missed may be no part of the prompt's). At most `observe_max_backoffs` times, and only as far as
+/// the arm reaches. Decided from the depth image, the segmenter's mask, the believed camera pose,
+/// the camera's datasheet min-Z and the table: what the robot has.
+fn observe_part(
+    ex: &mut Executor,
+    cx: &Context,
+    rec: &mut EpisodeRecord,
+) -> StageResult<(Capture, PartMask)> {
+    let motion = &cx.settings.motion;
+    let layout = &cx.scene.layout;
+    let rule = CoverageRule {
+        min_z: ex.rig.robot.camera.rig().min_z(),
+        band: motion.observe_rim_band,
+        table_height: layout.table.top_height,
+        min_height: ABOVE_TABLE,
+        workspace_center: layout.workspace.center_xy,
+        workspace_radius: cx.settings.cloud.crop_radius,
+    };
+    loop {
+        let capture = capture(ex, cx, rec)?;
+        let seen = coverage(&capture.frame, &capture.believed_camera, &rule);
+        rec.near_rim_pixels = seen.near_rim;
+        rec.edge_cut_pixels = seen.cut_at_edge;
+        let may_back_off = rec.observe_backoffs < motion.observe_max_backoffs;
+        if seen.near_rim >= motion.observe_rim_pixels && may_back_off && back_off(ex, cx, rec)? {
+            continue;
+        }
+        if cx.resources.stop_after_capture {
+            return Err(Stop::Finished);
+        }
+        let mask = segment(ex, cx, &capture, rec);
+        let unseen = matches!(mask, Err(Stop::Failed(FailureReason::NoPartPoints, _)));
+        if unseen
+            && seen.cut_at_edge >= motion.observe_edge_pixels
+            && may_back_off
+            && back_off(ex, cx, rec)?
+        {
+            continue;
+        }
+        return mask.map(|m| (capture, m));
+    }
+}
+
+/// Moves the camera `observe_backoff` farther back along its view axis than the last view and lets
+/// the arm come to rest; false (not moving) when the arm does not reach that far.
+fn back_off(ex: &mut Executor, cx: &Context, rec: &mut EpisodeRecord) -> Result<bool> {
+    let motion = &cx.settings.motion;
+    let extra = motion.observe_backoff * (rec.observe_backoffs + 1) as f64;
+    let seed = ex.arm_cmd.clone();
+    let Ok(arm) = ex.rig.observe_arm_backed_off(extra, &seed) else {
+        return Ok(false);
+    };
+    let open = ex.rig.robot.open_hand();
+    ex.phase = Phase::Observe;
+    ex.move_to(&arm, Fingers::Hold(&open))?;
+    ex.pause(motion.observe_pause, |_| {})?;
+    rec.observe_backoffs += 1;
+    Ok(true)
 }
 
 /// Render with the true link poses; back-project with the camera pose the robot believes, as a real
@@ -343,7 +403,7 @@ fn capture(ex: &Executor, cx: &Context, rec: &mut EpisodeRecord) -> Result<Captu
         .filter(|p| **p == Some(cx.target_part as u16))
         .count();
     rec.object_pose = Some(pose7(&object_at_capture));
-    rec.capture_ms = ms(t);
+    rec.capture_ms += ms(t);
     if let Some(dir) = &cx.resources.capture_dir {
         crate::stage::sensor::export::CaptureFiles {
             frame: &frame,
@@ -378,7 +438,7 @@ fn segment(
         SegmenterKind::Oracle => OracleSegmenter::new(cx.object, truth).segment(cloud, &prompt),
         kind => cx.resources.models.get(kind)?.segment(cloud, &prompt),
     });
-    rec.segment_ms = ms(t);
+    rec.segment_ms += ms(t);
     if let Some(tr) = &mut ex.trace {
         tr.capture = Some(CaptureTrace {
             time: ex.engine.time(),

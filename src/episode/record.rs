@@ -32,6 +32,16 @@ pub struct EpisodeRecord {
     pub failure: Option<FailureReason>,
     /// Human-readable detail of the failure (the error message, which check failed).
     pub failure_detail: Option<String>,
+    /// Times the observation backed off along the view axis because its capture missed part of the
+    /// object (`stage::sensor::coverage`): 0 for every library object.
+    #[serde(default)]
+    pub observe_backoffs: usize,
+    /// In the capture the episode used: measured pixels on the rim of a surface nearer than min-Z, and
+    /// object pixels at the edge of the view.
+    #[serde(default)]
+    pub near_rim_pixels: usize,
+    #[serde(default)]
+    pub edge_cut_pixels: usize,
     pub cloud_points: usize,
     pub true_part_points: usize,
     pub mask_points: usize,
@@ -98,6 +108,9 @@ impl EpisodeRecord {
             seg_iou: None,
             failure: None,
             failure_detail: None,
+            observe_backoffs: 0,
+            near_rim_pixels: 0,
+            edge_cut_pixels: 0,
             cloud_points: 0,
             true_part_points: 0,
             mask_points: 0,

@@ -21,11 +21,20 @@ use crate::base::error::{Error, Result};
 use crate::base::math::Iso;
 
 /// Which axis of the file points up. glTF's convention is +y; OBJ has none (we default to +z).
-#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum UpAxis {
     Y,
     Z,
+}
+
+impl UpAxis {
+    pub fn name(self) -> &'static str {
+        match self {
+            UpAxis::Y => "y",
+            UpAxis::Z => "z",
+        }
+    }
 }
 
 /// `mesh = { file = "drill.glb", scale = 0.001 }` in an object file.
@@ -167,24 +176,15 @@ pub fn parse_mesh(bytes: &[u8], file: &Path) -> Result<(usize, usize)> {
     ))
 }
 
-pub fn import(src: &MeshSource, object_file: &Path) -> Result<ImportedMesh> {
-    let file = object_file
-        .parent()
-        .unwrap_or(Path::new("."))
-        .join(&src.file);
+/// The named groups of a mesh file as the file has them (no scale, no axes), and the file format's up
+/// axis (+y for glTF, +z for OBJ). `object_file` names the field in errors (`mesh.file`).
+pub fn read_groups(file: &Path, object_file: &Path) -> Result<(BTreeMap<String, TriMesh>, UpAxis)> {
     let mesh_err = |message: String| Error::Mesh {
-        path: file.clone(),
+        path: file.to_path_buf(),
         message,
     };
-    if !(src.scale > 0.0 && src.scale.is_finite()) {
-        return Err(Error::invalid(
-            object_file,
-            "mesh.scale",
-            "a positive number",
-        ));
-    }
-    let bytes = std::fs::read(&file).map_err(|source| Error::Io {
-        path: file.clone(),
+    let bytes = std::fs::read(file).map_err(|source| Error::Io {
+        path: file.to_path_buf(),
         source,
     })?;
     let ext = file
@@ -193,7 +193,7 @@ pub fn import(src: &MeshSource, object_file: &Path) -> Result<ImportedMesh> {
         .map(|e| e.to_ascii_lowercase());
     let (groups, default_up) = match ext.as_deref() {
         Some("obj") => (read_obj(&bytes).map_err(mesh_err)?, UpAxis::Z),
-        Some("glb") | Some("gltf") => (read_gltf(&bytes, &file).map_err(mesh_err)?, UpAxis::Y),
+        Some("glb") | Some("gltf") => (read_gltf(&bytes, file).map_err(mesh_err)?, UpAxis::Y),
         _ => {
             return Err(Error::invalid(
                 object_file,
@@ -203,15 +203,27 @@ pub fn import(src: &MeshSource, object_file: &Path) -> Result<ImportedMesh> {
         }
     };
     if groups.is_empty() {
-        return Err(Error::Mesh {
-            path: file,
-            message: "no named group, object, node or mesh with triangles".into(),
-        });
+        return Err(mesh_err(
+            "no named group, object, node or mesh with triangles".into(),
+        ));
     }
-    check_vertices(&groups).map_err(|message| Error::Mesh {
-        path: file.clone(),
-        message,
-    })?;
+    check_vertices(&groups).map_err(mesh_err)?;
+    Ok((groups, default_up))
+}
+
+pub fn import(src: &MeshSource, object_file: &Path) -> Result<ImportedMesh> {
+    let file = object_file
+        .parent()
+        .unwrap_or(Path::new("."))
+        .join(&src.file);
+    if !(src.scale > 0.0 && src.scale.is_finite()) {
+        return Err(Error::invalid(
+            object_file,
+            "mesh.scale",
+            "a positive number",
+        ));
+    }
+    let (groups, default_up) = read_groups(&file, object_file)?;
     let up = src.up.unwrap_or(default_up);
     let settings = src.settings();
     if !(8..=256).contains(&settings.resolution) {
@@ -260,7 +272,7 @@ pub fn import(src: &MeshSource, object_file: &Path) -> Result<ImportedMesh> {
 }
 
 /// A group in the object frame: scaled to metres, z up.
-fn in_object_frame(mut g: Group, scale: f64, up: UpAxis) -> TriMesh {
+pub fn in_object_frame(mut g: Group, scale: f64, up: UpAxis) -> TriMesh {
     for v in &mut g.vertices {
         let [x, y, z] = *v;
         let [x, y, z] = match up {

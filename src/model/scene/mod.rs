@@ -9,6 +9,7 @@ pub mod decompose;
 pub mod library;
 pub mod mesh;
 mod object;
+pub mod rest;
 
 use std::path::{Path, PathBuf};
 

@@ -40,6 +40,17 @@ pub struct MotionSettings {
     /// the table top on its way from the observation pose to a low side pregrasp, and the blocked wrist
     /// read as a tracking fault (`joint4 during pregrasp`).
     pub transit_rise: f64,
+    /// The observation backs off along the camera's view axis, by `observe_backoff` (m) at a time and
+    /// at most `observe_max_backoffs` times, while its capture shows at least `observe_rim_pixels`
+    /// measured pixels within `observe_rim_band` (m) beyond the camera's min-Z beside unmeasured ones
+    /// (the rim of a surface nearer than the camera measures), or, when the segmenter found no part
+    /// in it, at least `observe_edge_pixels` object pixels at the edge of the view (the top of a
+    /// 32 cm bottle leaving the image). See `stage::sensor::coverage`.
+    pub observe_rim_band: f64,
+    pub observe_rim_pixels: usize,
+    pub observe_edge_pixels: usize,
+    pub observe_backoff: f64,
+    pub observe_max_backoffs: usize,
 }
 
 impl Default for MotionSettings {
@@ -56,6 +67,11 @@ impl Default for MotionSettings {
             waypoint_spacing: 0.01,
             max_branch_change: 3.5,
             transit_rise: 0.15,
+            observe_rim_band: 0.02,
+            observe_rim_pixels: 40,
+            observe_edge_pixels: 40,
+            observe_backoff: 0.1,
+            observe_max_backoffs: 3,
         }
     }
 }

@@ -4,10 +4,11 @@
 //! separate values ([`LabelImage`], [`GroundTruth`]) that only the oracle segmenter and scoring read.
 //!
 //! Layout: [`camera`] (the D415 rig from `robot.toml`), [`raycast`] (the scene's BVH and the per-pixel
-//! renderer), [`analytic`], [`stereo`], [`cloud`] (back-projection), [`export`] (PNG/PLY).
+//! renderer), [`analytic`], [`stereo`], [`cloud`] (back-projection), [`export`] (PNG/PLY), [`coverage`] (does the capture see the whole object?).
 
 pub mod analytic;
 pub mod cloud;
+pub mod coverage;
 pub mod export;
 pub mod raycast;
 pub mod stereo;
@@ -20,6 +21,7 @@ pub use crate::model::observation::{
 };
 pub use analytic::{AnalyticD415, AnalyticSettings, EdgeMode, ShadowMode};
 pub use cloud::{back_project, CloudSettings};
+pub use coverage::{coverage, Coverage, CoverageRule};
 pub use raycast::{RayImage, SceneGeometry, Surface};
 pub use stereo::{ActiveStereoD415, StereoSettings};
 

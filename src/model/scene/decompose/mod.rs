@@ -178,7 +178,7 @@ fn split_triangle(t: [u32; 3], m: [Option<u32>; 3], out: &mut Vec<[u32; 3]>) {
 }
 
 /// Which decomposition an object file asks for (`mesh.decomposer`).
-#[derive(Debug, Clone, Copy, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, Deserialize, Serialize, PartialEq, Eq, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Method {
     /// CoACD 1.0.14 (the default).
