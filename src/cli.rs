@@ -387,6 +387,10 @@ pub struct RunArgs {
     /// episode to <run dir>/recordings/, `none` writes nothing (the only mode without the feature).
     #[arg(long, value_enum)]
     pub record: Option<RecordMode>,
+    /// Thumbnails in <run dir>/thumbnails/ (the capture's depth with the mask, the true part and the
+    /// executed grasp, shown in report.html): `failed` (default), `all` or `none`.
+    #[arg(long, value_enum, default_value = "failed")]
+    pub thumbnails: RecordMode,
     /// No progress bar or table.
     #[arg(long)]
     pub quiet: bool,

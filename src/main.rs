@@ -154,6 +154,7 @@ fn run(args: RunArgs) -> Result<()> {
                 engine: args.engine,
                 captures: args.captures,
                 record: Default::default(),
+                thumbnails: args.thumbnails,
                 shard: shard.map(|(s, _)| s),
             },
             record: args.record,

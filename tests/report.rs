@@ -260,6 +260,10 @@ fn scenario_thresholds_apply_unless_the_command_line_overrides_them() {
 }
 
 fn smoke_run(dir: &std::path::Path) -> std::path::PathBuf {
+    smoke_run_with(dir, &[])
+}
+
+fn smoke_run_with(dir: &std::path::Path, extra: &[&str]) -> std::path::PathBuf {
     let out = dir.join("run");
     let status = partgrasp()
         .args([
@@ -271,10 +275,50 @@ fn smoke_run(dir: &std::path::Path) -> std::path::PathBuf {
             "--out",
         ])
         .arg(&out)
+        .args(extra)
         .status()
         .unwrap();
     assert!(status.success());
     out
+}
+
+/// Every episode that reached its capture gets a thumbnail with `--thumbnails all`, and report.html
+/// shows it with its verdict and the command that opens it; by default only failed episodes get one.
+#[test]
+fn report_html_shows_each_episodes_thumbnail_with_its_verdict() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = smoke_run_with(dir.path(), &["--thumbnails", "all"]);
+    let records = partgrasp::output::report::read_episodes(&out.join("episodes.jsonl")).unwrap();
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    for r in &records {
+        let png = out.join("thumbnails").join(format!("{}.png", r.episode_id));
+        let bytes =
+            std::fs::read(&png).unwrap_or_else(|_| panic!("{} has no thumbnail", r.episode_id));
+        assert_eq!(&bytes[1..4], b"PNG");
+        assert!(
+            html.contains(&format!("<img src=\"thumbnails/{}.png\"", r.episode_id)),
+            "{} not shown",
+            r.episode_id
+        );
+        assert!(html.contains(&format!(
+            "partgrasp replay {} {}",
+            out.display(),
+            r.episode_id
+        )));
+    }
+    let failed = records.iter().filter(|r| !r.success).count();
+    if failed > 0 {
+        assert!(html.contains(&format!("<h2>Failed episodes ({failed})</h2>")));
+    }
+    assert!(html.contains(&format!(
+        "<h2>Succeeded episodes ({})</h2>",
+        records.len() - failed
+    )));
+    // The default keeps failed episodes' thumbnails only.
+    let dir = tempfile::tempdir().unwrap();
+    let out = smoke_run(dir.path());
+    let kept = std::fs::read_dir(out.join("thumbnails")).map_or(0, |d| d.count());
+    assert_eq!(kept, failed);
 }
 
 /// report.html is one self-contained page: the table and the three plots inline, nothing fetched.
@@ -304,7 +348,7 @@ fn report_html_is_self_contained() {
 #[ignore = "needs chromium; .ci/run installs it and runs this"]
 fn report_html_renders_in_headless_chromium() {
     let dir = tempfile::tempdir().unwrap();
-    let out = smoke_run(dir.path());
+    let out = smoke_run_with(dir.path(), &["--thumbnails", "all"]);
     let page = out.join("report.html");
     let shot = std::env::var_os("PARTGRASP_SCREENSHOT")
         .map(std::path::PathBuf::from)
@@ -334,6 +378,10 @@ fn report_html_renders_in_headless_chromium() {
     assert!(
         dom.contains("<svg") && dom.contains("partgrasp report"),
         "{dom}"
+    );
+    assert!(
+        dom.contains("<img src=\"thumbnails/"),
+        "the episodes' thumbnails"
     );
     let status = Command::new(chromium)
         .args(headless)
@@ -482,7 +530,7 @@ fn a_run_of_two_robots_reports_each_robot_on_its_own_line() {
             && md.contains("| 2 (sim 1, seg 1) |"),
         "{md}"
     );
-    let html = partgrasp::output::report::html::page(&report, &records);
+    let html = partgrasp::output::report::html::page(&report, &records, &Default::default());
     assert!(html.contains(&format!(
         "<td>ur5e_shadow</td><td>{}</td><td>0/{n} (0.0 %)</td>",
         n + 2

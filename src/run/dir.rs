@@ -1,5 +1,5 @@
 //! A run directory: `manifest.json`, `episodes.jsonl` (one flushed line per finished episode), the
-//! reports, and the recordings. One directory holds one run: a fresh run refuses a directory that
+//! reports, the recordings and the thumbnails. One directory holds one run: a fresh run refuses a directory that
 //! already has episodes.
 
 use std::path::{Path, PathBuf};
@@ -10,6 +10,9 @@ use crate::episode::EpisodeRecord;
 use crate::output::recording::{RecordMode, RecordTarget};
 use crate::output::report::{self, Report};
 use crate::run::manifest::Manifest;
+
+/// The run directory's folder of episode thumbnails (`report.html` shows them).
+pub const THUMBNAILS: &str = crate::output::thumbnail::DIR;
 
 /// Runs of one scenario that may start in the same second before [`RunDir::create_unique`] gives up.
 const MAX_SAME_SECOND: usize = 1000;
@@ -96,6 +99,14 @@ impl RunDir {
         Some(RecordTarget {
             mode,
             dir: self.path.join(sub),
+        })
+    }
+
+    /// Where thumbnails of `mode` go: `thumbnails/` (none for `none`).
+    pub fn thumbnail_target(&self, mode: RecordMode) -> Option<RecordTarget> {
+        (mode != RecordMode::None).then(|| RecordTarget {
+            mode,
+            dir: self.path.join(THUMBNAILS),
         })
     }
 

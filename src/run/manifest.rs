@@ -45,6 +45,9 @@ pub struct RunOptions {
     /// Which recordings the run writes.
     #[serde(default)]
     pub record: RecordMode,
+    /// Which episodes get a thumbnail in `<run dir>/thumbnails/` (failed ones by default).
+    #[serde(default)]
+    pub thumbnails: RecordMode,
     /// `--shard K/N` (or an array task's place): only the episodes of that shard.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shard: Option<Shard>,

@@ -1,6 +1,6 @@
 //! `partgrasp merge`: shard run directories ([`shard`](crate::run::shard)) combined into the one run
 //! directory a single machine would have written — manifest, `episodes.jsonl` in scenario order, the
-//! reports, recordings and captures.
+//! reports, recordings, thumbnails and captures.
 //!
 //! Merging refuses what would mix experiments or lose episodes silently, naming the directory and the
 //! field: shards of another scenario, other inputs, other options, another partgrasp or another shard
@@ -64,7 +64,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path, partial: bool) -> Result<MergedRun> {
     manifest.write(&dir.path)?;
     write_records(&dir.episodes(), &records)?;
     for s in &shards {
-        for sub in ["failures", "recordings", "captures"] {
+        for sub in ["failures", "recordings", "captures", super::dir::THUMBNAILS] {
             copy_tree(&s.path.join(sub), &dir.path.join(sub))?;
         }
     }

@@ -71,6 +71,7 @@ pub fn prepare(request: RunRequest, threads: usize) -> Result<PreparedRun> {
             let dir = RunDir::open(&dir);
             scenario.record =
                 dir.record_target(RecordMode::resolve(Some(manifest.options.record))?);
+            scenario.thumbnails = dir.thumbnail_target(manifest.options.thumbnails);
             Ok(PreparedRun {
                 scenario,
                 finished_before: dir.finished_count(),
@@ -99,6 +100,7 @@ pub fn prepare(request: RunRequest, threads: usize) -> Result<PreparedRun> {
                 None => RunDir::create_unique(&runs, &scenario.name)?,
             };
             scenario.record = dir.record_target(options.record);
+            scenario.thumbnails = dir.thumbnail_target(options.thumbnails);
             Manifest::new(&scenario, options.clone(), threads)?.write(&dir.path)?;
             Ok(PreparedRun {
                 scenario,

@@ -106,6 +106,8 @@ pub struct Scenario {
     pub unavailable_robots: Vec<UnavailableRobot>,
     /// Recordings to write while running (set by the caller; none by default).
     pub record: Option<RecordTarget>,
+    /// Thumbnails to write while running (set by the caller; none by default).
+    pub thumbnails: Option<RecordTarget>,
 }
 
 /// The two keys of a placeholder `robot.toml` (every other key is the robot's, read by `Robot::load`).
@@ -454,6 +456,7 @@ impl Scenario {
             thresholds: file.thresholds,
             unavailable_robots,
             record: None,
+            thumbnails: None,
         })
     }
 
@@ -671,10 +674,17 @@ impl Scenario {
         target: Option<&RecordTarget>,
         leader: Option<&Leader>,
     ) -> Result<(EpisodeOutput, Option<PathBuf>)> {
-        let traced = target.is_some_and(|t| t.mode != RecordMode::None);
+        let wants = |t: Option<&RecordTarget>| t.is_some_and(|t| t.mode != RecordMode::None);
+        let traced = wants(target) || wants(self.thumbnails.as_ref());
         let object = &self.objects[&spec.object];
         let rig = &self.rigs[&spec.robot];
         let mut out = self.episode(spec).run_following(traced, leader)?;
+        if let (Some(thumbs), Some(trace)) = (&self.thumbnails, &out.trace) {
+            if thumbs.mode.wants(&out.record) {
+                let path = thumbs.dir.join(format!("{}.png", spec.episode_id));
+                crate::output::thumbnail::write(&path, trace)?;
+            }
+        }
         let (Some(target), Some(trace)) = (target, out.trace.take()) else {
             return Ok((out, None));
         };

@@ -1,6 +1,7 @@
-//! `report.html`: one self-contained page (inline CSS and SVG, no scripts, no network) with the per-object
-//! table, success bars with their Wilson intervals, failure reasons stacked per object, and segmentation
-//! IoU against grasp outcome per episode. Written by hand: the page is small and a templating or
+//! `report.html`: one page (inline CSS and SVG, no scripts, no network) with the per-object table,
+//! success bars with their Wilson intervals, failure reasons stacked per object, segmentation IoU
+//! against grasp outcome per episode, and each failed episode's thumbnail — a PNG the run directory
+//! keeps beside the page ([`crate::output::thumbnail`]) — with its verdict and how to open it. Written by hand: the page is small and a templating or
 //! plotting crate would pull in more than it saves.
 
 use std::fmt::Write;
@@ -192,8 +193,117 @@ fn iou_vs_success(records: &[EpisodeRecord]) -> String {
     s
 }
 
+/// The files a run directory holds for its episodes, relative to the directory (where report.html is):
+/// thumbnails (`thumbnails/<id>.png`) and Rerun recordings (`failures/` or `recordings/<id>.rrd`).
+#[derive(Debug, Clone, Default)]
+pub struct EpisodeMedia {
+    pub thumbnails: std::collections::BTreeSet<String>,
+    pub recordings: std::collections::BTreeMap<String, String>,
+    /// The run directory as the commands shown should name it.
+    pub run_dir: String,
+}
+
+impl EpisodeMedia {
+    /// What `dir` holds for `records`' episodes.
+    pub fn find(dir: &std::path::Path, records: &[EpisodeRecord]) -> Self {
+        let mut media = EpisodeMedia {
+            run_dir: dir.display().to_string(),
+            ..Default::default()
+        };
+        for r in records {
+            let id = &r.episode_id;
+            let thumb = format!("{}/{id}.png", crate::output::thumbnail::DIR);
+            if dir.join(&thumb).is_file() {
+                media.thumbnails.insert(id.clone());
+            }
+            if let Some(rrd) = ["failures", "recordings"]
+                .iter()
+                .map(|sub| format!("{sub}/{id}.rrd"))
+                .find(|rrd| dir.join(rrd).is_file())
+            {
+                media.recordings.insert(id.clone(), rrd);
+            }
+        }
+        media
+    }
+}
+
+/// Each failed episode as a figure: its thumbnail (when the run kept one), its verdict and detail, and
+/// the commands that open its recording or replay it; then the succeeded episodes that have a
+/// thumbnail (`--thumbnails all`), the same way.
+fn episode_figures(records: &[EpisodeRecord], media: &EpisodeMedia) -> String {
+    let failed: Vec<&EpisodeRecord> = records.iter().filter(|r| !r.success).collect();
+    let succeeded: Vec<&EpisodeRecord> = records
+        .iter()
+        .filter(|r| r.success && media.thumbnails.contains(&r.episode_id))
+        .collect();
+    let mut s = String::new();
+    if !failed.is_empty() || !succeeded.is_empty() {
+        s.push_str(
+            "<p>Thumbnails: the wrist depth (grey; dark blue where the camera measured nothing) with \
+             the mask and the true part: <span style=\"color:#b8960a\">■</span> masked and on the part, \
+             <span style=\"color:#e63c3c\">■</span> masked off the part, \
+             <span style=\"color:#3cc85a\">■</span> part points the mask missed; the executed grasp's TCP \
+             (a hand's palm) as a cyan cross, its closing axis as a cyan bar, its approach as a white line.</p>",
+        );
+    }
+    for (title, group) in [
+        ("Failed episodes", failed),
+        ("Succeeded episodes", succeeded),
+    ] {
+        if group.is_empty() {
+            continue;
+        }
+        let _ = write!(
+            s,
+            "<h2>{title} ({})</h2><div class=\"thumbs\">",
+            group.len()
+        );
+        for r in group {
+            s.push_str(&figure(r, media));
+        }
+        s.push_str("</div>");
+    }
+    s
+}
+
+/// One episode's figure: thumbnail, verdict, and how to open it.
+fn figure(r: &EpisodeRecord, media: &EpisodeMedia) -> String {
+    let id = esc(&r.episode_id);
+    let verdict = match r.failure {
+        Some(f) => format!(
+            "{}: {}",
+            f.as_str(),
+            esc(r.failure_detail.as_deref().unwrap_or("-"))
+        ),
+        None => "success".to_string(),
+    };
+    let image = if media.thumbnails.contains(&r.episode_id) {
+        format!(
+            "<img src=\"{}/{id}.png\" width=\"424\" height=\"240\" alt=\"{id}\" loading=\"lazy\">",
+            crate::output::thumbnail::DIR
+        )
+    } else {
+        "<div class=\"nothumb\">no capture</div>".to_string()
+    };
+    let run = if media.run_dir.is_empty() {
+        "RUN_DIR".to_string()
+    } else {
+        esc(&media.run_dir)
+    };
+    let open = match media.recordings.get(&r.episode_id) {
+        Some(rrd) => format!("rerun {run}/{}", esc(rrd)),
+        None => format!("partgrasp replay {run} {id} --record"),
+    };
+    format!(
+        "<figure>{image}<figcaption><b>{id}</b><br>{verdict}<br>seg IoU {}<br><code>{open}</code>\
+         </figcaption></figure>",
+        r.seg_iou.map_or("-".into(), |v| format!("{v:.3}")),
+    )
+}
+
 /// The whole page.
-pub fn page(report: &Report, records: &[EpisodeRecord]) -> String {
+pub fn page(report: &Report, records: &[EpisodeRecord], media: &EpisodeMedia) -> String {
     let mut s = String::new();
     let _ = write!(
         s,
@@ -203,7 +313,11 @@ pub fn page(report: &Report, records: &[EpisodeRecord]) -> String {
          table{{border-collapse:collapse;margin:1em 0}}td,th{{border:1px solid #ccc;padding:3px 8px;text-align:right;white-space:nowrap}}\
          td:first-child,td:nth-child(2),td:nth-child(3),th{{text-align:left}}\
          svg text{{font:12px system-ui,sans-serif}}svg .axis{{fill:#666}}h2{{margin-top:1.5em}}\
-         .headline{{font-size:16px;font-weight:600}}</style></head><body>\
+         .headline{{font-size:16px;font-weight:600}}\
+         .thumbs{{display:flex;flex-wrap:wrap;gap:12px}}figure{{margin:0;width:424px;font-size:12px}}\
+         figure img{{display:block;border:1px solid #ccc}}figcaption{{overflow-wrap:anywhere}}\
+         .nothumb{{width:424px;height:60px;background:#eee;color:#888;text-align:center;line-height:60px}}\
+         </style></head><body>\
          <h1>partgrasp report: {0}</h1><p class=\"headline\">{1}</p>\
          <p>{2}</p>",
         esc(&report.scenario),
@@ -292,11 +406,12 @@ pub fn page(report: &Report, records: &[EpisodeRecord]) -> String {
         s,
         "<h2>Success per object (bars: rate; whiskers: Wilson 95 % interval)</h2>{}\
          <h2>Outcome per object</h2>{}\
-         <h2>Segmentation IoU against grasp outcome (one dot per episode)</h2>{}\
+         <h2>Segmentation IoU against grasp outcome (one dot per episode)</h2>{}{}\
          </body></html>",
         success_bars(report),
         failure_stacks(report),
-        iou_vs_success(records)
+        iou_vs_success(records),
+        episode_figures(records, media)
     );
     s
 }

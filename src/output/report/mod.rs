@@ -670,7 +670,10 @@ impl Report {
             serde_json::to_string_pretty(self).unwrap_or_default(),
         )?;
         write("report.md", self.markdown())?;
-        write("report.html", html::page(self, records))
+        write(
+            "report.html",
+            html::page(self, records, &html::EpisodeMedia::find(dir, records)),
+        )
     }
 
     /// Reads a `report.json`.
