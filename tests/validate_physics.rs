@@ -211,3 +211,44 @@ fn an_object_through_the_table_is_a_sim_fault_not_a_slip() {
     assert_eq!(old.max_table_sink_m, None);
     assert!(old.violations(&bounds).is_empty());
 }
+
+/// Regression (issue 37): parry 0.31 gives a convex hull's contact feature as the first four vertices
+/// of its face, so on rapier a mug body imported as one 256-gon prism stood on a 4° sliver of its rim
+/// and crept 91 mm in 5 s (65-gon: 18 mm; 16-gon: 0.11 mm). `stage::physics::wide_faces` spans the
+/// bearing face instead.
+#[test]
+fn a_hull_resting_on_a_many_sided_face_does_not_creep_on_rapier() {
+    let layout = common::layout();
+    let robot =
+        partgrasp::model::robot::Robot::load(&common::root().join("robots/franka_panda")).unwrap();
+    let bench = bench_with(PhysicsSettings::default(), &robot, &layout);
+    for n in [16usize, 65, 256] {
+        let points: Vec<String> = (0..n)
+            .flat_map(|k| {
+                let a = std::f64::consts::TAU * k as f64 / n as f64;
+                let (x, y) = (0.041 * a.cos(), 0.041 * a.sin());
+                [
+                    format!("[{x:.6}, {y:.6}, 0.0]"),
+                    format!("[{x:.6}, {y:.6}, 0.095]"),
+                ]
+            })
+            .collect();
+        let text = format!(
+            "name = \"prism{n}\"\ncategory = \"mug\"\nfriction = 0.5\n\n[[parts]]\nname = \"body\"\n\
+             mass = 0.34\n\n[[parts.shapes]]\ntype = \"convex_hull\"\npoints = [{}]\n",
+            points.join(", ")
+        );
+        let object = partgrasp::model::scene::ObjectSpec::from_toml(
+            &text,
+            std::path::Path::new("prism.toml"),
+        )
+        .unwrap();
+        let check = bench.rest(&object).unwrap();
+        eprintln!("{n}-gon: {} mm", check.measured);
+        assert!(
+            check.pass,
+            "{n}-gon prism crept {} mm in 5 s",
+            check.measured
+        );
+    }
+}

@@ -6,6 +6,7 @@ pub mod mjcf;
 #[cfg(feature = "mujoco")]
 mod mujoco;
 mod rapier;
+pub mod wide_faces;
 
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};

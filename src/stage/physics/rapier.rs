@@ -246,7 +246,8 @@ fn insert_object(
         let density = part.density() as f32;
         for (local, shape) in &part.shapes {
             let h = world.colliders.insert_with_parent(
-                ColliderBuilder::new(shape.clone())
+                // A mesh piece's many-sided faces get contacts across the face, not at one corner.
+                ColliderBuilder::new(super::wide_faces::widen(shape))
                     .position(to_pose(local))
                     .density(density)
                     .friction(part.friction as f32)
