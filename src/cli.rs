@@ -239,39 +239,7 @@ pub enum ObjectsCommand {
     /// and its resting pose (the stable hull face most likely landed on), asks when either is
     /// ambiguous (or, with no terminal, says which flag settles it), writes <out>/<name>.toml with
     /// masses from --density, decomposes the parts and writes a preview, <out>/<name>.png.
-    Import {
-        /// The mesh file: its groups (OBJ) or named nodes/meshes (glTF) become parts.
-        mesh: PathBuf,
-        /// The object's name (and file stem).
-        #[arg(long)]
-        name: String,
-        /// Name the part a group becomes: GROUP=part (repeat; groups sharing a name make one part).
-        #[arg(long = "part", value_parser = parse_part)]
-        parts: Vec<(String, String)>,
-        /// The file's length unit (default: detected).
-        #[arg(long, value_enum)]
-        unit: Option<partgrasp::tools::import::Unit>,
-        /// The file's axis that points up, standing as the file has it (default: detected).
-        #[arg(long, value_enum)]
-        up: Option<partgrasp::model::scene::mesh::UpAxis>,
-        /// Density of every part (kg/m³): water 1000, ABS 1050, ceramic 2400, glass 2500, steel 7850.
-        #[arg(long, default_value_t = 1000.0)]
-        density: f64,
-        /// Coulomb friction of its surfaces.
-        #[arg(long, default_value_t = 0.5)]
-        friction: f64,
-        /// The object's category (default: its name).
-        #[arg(long)]
-        category: Option<String>,
-        /// How the parts are made convex (default: coacd).
-        #[arg(long, value_enum)]
-        decomposer: Option<partgrasp::model::scene::decompose::Method>,
-        #[arg(long, default_value = "scenes/objects")]
-        out: PathBuf,
-        /// Overwrite <out>/<name>.toml if it exists.
-        #[arg(long)]
-        force: bool,
-    },
+    Import(ImportArgs),
     /// Write object files from the category generators: the reference instance, or a seeded variant.
     Generate {
         /// Categories (default: all 20 reference objects).
@@ -286,6 +254,60 @@ pub enum ObjectsCommand {
         #[arg(long)]
         check: bool,
     },
+}
+
+/// `partgrasp objects import`'s flags.
+#[derive(clap::Args)]
+pub struct ImportArgs {
+    /// The mesh file: its groups (OBJ) or named nodes/meshes (glTF) become parts.
+    mesh: PathBuf,
+    /// The object's name (and file stem).
+    #[arg(long)]
+    name: String,
+    /// Name the part a group becomes: GROUP=part (repeat; groups sharing a name make one part).
+    #[arg(long = "part", value_parser = parse_part)]
+    parts: Vec<(String, String)>,
+    /// The file's length unit (default: detected).
+    #[arg(long, value_enum)]
+    unit: Option<partgrasp::tools::import::Unit>,
+    /// The file's axis that points up, standing as the file has it (default: detected).
+    #[arg(long, value_enum)]
+    up: Option<partgrasp::model::scene::mesh::UpAxis>,
+    /// Density of every part (kg/m³): water 1000, ABS 1050, ceramic 2400, glass 2500, steel 7850.
+    #[arg(long, default_value_t = 1000.0)]
+    density: f64,
+    /// Coulomb friction of its surfaces.
+    #[arg(long, default_value_t = 0.5)]
+    friction: f64,
+    /// The object's category (default: its name).
+    #[arg(long)]
+    category: Option<String>,
+    /// How the parts are made convex (default: coacd).
+    #[arg(long, value_enum)]
+    decomposer: Option<partgrasp::model::scene::decompose::Method>,
+    #[arg(long, default_value = "scenes/objects")]
+    out: PathBuf,
+    /// Overwrite <out>/<name>.toml if it exists.
+    #[arg(long)]
+    force: bool,
+}
+
+impl From<ImportArgs> for partgrasp::tools::import::ImportRequest {
+    fn from(a: ImportArgs) -> Self {
+        partgrasp::tools::import::ImportRequest {
+            mesh: a.mesh,
+            name: a.name,
+            parts: a.parts,
+            unit: a.unit,
+            up: a.up,
+            density: a.density,
+            category: a.category,
+            friction: a.friction,
+            decomposer: a.decomposer,
+            out: a.out,
+            force: a.force,
+        }
+    }
 }
 
 /// `partgrasp segmenter …`: the native UniPart-style model.

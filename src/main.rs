@@ -403,32 +403,8 @@ fn objects(command: ObjectsCommand) -> Result<()> {
                 println!("wrote {} and {}", obj.display(), toml.display());
             }
         }
-        ObjectsCommand::Import {
-            mesh,
-            name,
-            parts,
-            unit,
-            up,
-            density,
-            friction,
-            category,
-            decomposer,
-            out,
-            force,
-        } => {
-            let request = tools::import::ImportRequest {
-                mesh,
-                name,
-                parts,
-                unit,
-                up,
-                density,
-                category,
-                friction,
-                decomposer,
-                out,
-                force,
-            };
+        ObjectsCommand::Import(args) => {
+            let request = tools::import::ImportRequest::from(args);
             let mut ask = ask_at_terminal;
             let interactive = std::io::IsTerminal::is_terminal(&std::io::stdin());
             let asker: Option<tools::import::Asker> =

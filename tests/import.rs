@@ -185,3 +185,48 @@ fn a_part_naming_a_group_the_mesh_lacks_is_an_error_listing_its_groups() {
     let e = import(&req, None).err().unwrap().to_string();
     assert!(e.contains("--part") && e.contains("body, handle"), "{e}");
 }
+
+/// Through the binary with no terminal to ask at: the ambiguity is an error naming the flag, and the
+/// flag settles it.
+#[test]
+fn the_command_refuses_an_ambiguous_unit_without_a_terminal_and_takes_the_flag() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = 45.0;
+    let corners = [
+        (0.0, 0.0, 0.0),
+        (s, 0.0, 0.0),
+        (s, 20.0, 0.0),
+        (0.0, 20.0, 0.0),
+        (0.0, 0.0, 10.0),
+        (s, 0.0, 10.0),
+        (s, 20.0, 10.0),
+        (0.0, 20.0, 10.0),
+    ];
+    let mesh = common::write(
+        dir.path(),
+        "tray.obj",
+        &common::hexahedron_obj("g tray", corners),
+    );
+    let run = |extra: &[&str]| {
+        common::partgrasp()
+            .args(["objects", "import"])
+            .arg(&mesh)
+            .args(["--name", "tray", "--decomposer", "vhacd", "--out"])
+            .arg(dir.path())
+            .args(extra)
+            .stdin(std::process::Stdio::null())
+            .output()
+            .unwrap()
+    };
+    let refused = run(&[]);
+    assert!(!refused.status.success());
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert!(err.contains("ambiguous") && err.contains("--unit"), "{err}");
+    let taken = run(&["--unit", "mm"]);
+    assert!(
+        taken.status.success(),
+        "{}",
+        String::from_utf8_lossy(&taken.stderr)
+    );
+    assert!(String::from_utf8_lossy(&taken.stdout).contains("unit: mm (--unit)"));
+}
