@@ -116,10 +116,8 @@ fn a_block_standing_on_its_end_is_laid_on_a_large_face() {
     assert!((mass - 1000.0 * x * y * z).abs() < 0.05 * mass, "{mass}");
 }
 
-#[test]
-fn a_size_that_reads_as_two_units_is_asked_about_or_refused_naming_the_flag() {
-    let dir = tempfile::tempdir().unwrap();
-    // 45 units across: 45 cm or 4.5 cm, neither a typical size; nothing says which.
+/// A 45 × 20 × 10 unit box: 45 cm or 4.5 cm across, neither a typical size; nothing says which.
+fn tray(dir: &Path) -> std::path::PathBuf {
     let s = 45.0;
     let corners = [
         (0.0, 0.0, 0.0),
@@ -131,11 +129,13 @@ fn a_size_that_reads_as_two_units_is_asked_about_or_refused_naming_the_flag() {
         (s, 20.0, 10.0),
         (0.0, 20.0, 10.0),
     ];
-    let mesh = common::write(
-        dir.path(),
-        "tray.obj",
-        &common::hexahedron_obj("g tray", corners),
-    );
+    common::write(dir, "tray.obj", &common::hexahedron_obj("g tray", corners))
+}
+
+#[test]
+fn a_size_that_reads_as_two_units_is_asked_about_or_refused_naming_the_flag() {
+    let dir = tempfile::tempdir().unwrap();
+    let mesh = tray(dir.path());
     let mut req = request(&mesh, "tray", dir.path());
     req.decomposer = Some(partgrasp::model::scene::decompose::Method::Vhacd);
     match import(&req, None) {
@@ -191,22 +191,7 @@ fn a_part_naming_a_group_the_mesh_lacks_is_an_error_listing_its_groups() {
 #[test]
 fn the_command_refuses_an_ambiguous_unit_without_a_terminal_and_takes_the_flag() {
     let dir = tempfile::tempdir().unwrap();
-    let s = 45.0;
-    let corners = [
-        (0.0, 0.0, 0.0),
-        (s, 0.0, 0.0),
-        (s, 20.0, 0.0),
-        (0.0, 20.0, 0.0),
-        (0.0, 0.0, 10.0),
-        (s, 0.0, 10.0),
-        (s, 20.0, 10.0),
-        (0.0, 20.0, 10.0),
-    ];
-    let mesh = common::write(
-        dir.path(),
-        "tray.obj",
-        &common::hexahedron_obj("g tray", corners),
-    );
+    let mesh = tray(dir.path());
     let run = |extra: &[&str]| {
         common::partgrasp()
             .args(["objects", "import"])
