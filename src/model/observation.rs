@@ -27,6 +27,16 @@ pub struct Intrinsics {
 }
 
 impl Intrinsics {
+    /// The camera-frame point seen at pixel (u, v) (its centre, u + 0.5 and v + 0.5) at depth `z`
+    /// along the optical axis: the back-projection every depth-to-point step shares.
+    pub fn point_at(&self, u: usize, v: usize, z: f64) -> nalgebra::Point3<f64> {
+        nalgebra::Point3::new(
+            (u as f64 + 0.5 - self.cx) / self.fx * z,
+            (v as f64 + 0.5 - self.cy) / self.fy * z,
+            z,
+        )
+    }
+
     /// From field of view: f = (size/2) / tan(fov/2).
     pub fn from_fov(width: usize, height: usize, hfov: f64, vfov: f64) -> Self {
         Intrinsics {

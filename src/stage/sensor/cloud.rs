@@ -3,7 +3,6 @@
 //! voxel downsampling. The true part under each point travels alongside in [`GroundTruth`], for scoring
 //! and the oracle only.
 
-use nalgebra::Point3;
 use serde::{Deserialize, Serialize};
 
 use crate::base::math::Iso;
@@ -52,12 +51,7 @@ pub fn back_project(
             if z <= 0.0 {
                 continue;
             }
-            let camera_p = Point3::new(
-                (u as f64 + 0.5 - k.cx) / k.fx * z,
-                (v as f64 + 0.5 - k.cy) / k.fy * z,
-                z,
-            );
-            let p = world_from_camera * camera_p;
+            let p = world_from_camera * k.point_at(u, v, z);
             if p.z < table_height + settings.min_height_above_table {
                 continue;
             }

@@ -16,8 +16,6 @@
 //! The episode backs off along the view axis while either count is over its threshold
 //! (`[settings.motion] observe_*`).
 
-use nalgebra::Point3;
-
 use crate::base::math::Iso;
 use crate::model::observation::DepthFrame;
 
@@ -55,13 +53,7 @@ impl CoverageRule {
     /// Whether the camera-frame point of pixel (u, v) at depth z lies on an object in the workspace.
     fn on_object(&self, frame: &DepthFrame, world_from_camera: &Iso, u: usize, v: usize) -> bool {
         let k = &frame.intrinsics;
-        let z = frame.depth[v * k.width + u] as f64;
-        let p = world_from_camera
-            * Point3::new(
-                (u as f64 + 0.5 - k.cx) / k.fx * z,
-                (v as f64 + 0.5 - k.cy) / k.fy * z,
-                z,
-            );
+        let p = world_from_camera * k.point_at(u, v, frame.depth[v * k.width + u] as f64);
         let (dx, dy) = (
             p.x - self.workspace_center[0],
             p.y - self.workspace_center[1],

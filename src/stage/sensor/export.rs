@@ -189,11 +189,7 @@ impl CaptureFiles<'_> {
             .iter()
             .enumerate()
             .filter(|(_, z)| **z > 0.0)
-            .map(|(i, &z)| {
-                let (u, v, z) = ((i % k.width) as f64, (i / k.width) as f64, z as f64);
-                self.world_from_camera
-                    * Point3::new((u + 0.5 - k.cx) / k.fx * z, (v + 0.5 - k.cy) / k.fy * z, z)
-            })
+            .map(|(i, &z)| self.world_from_camera * k.point_at(i % k.width, i / k.width, z as f64))
             .collect();
         let path = dir.join("view.ply");
         write_ply(&path, &view_points, None)?;

@@ -573,12 +573,7 @@ impl RayImage {
     pub fn point(&self, i: usize) -> Vector3<f64> {
         let k = &self.intrinsics;
         let (u, v) = (i % k.width, i / k.width);
-        let z = self.depth[i] as f64;
-        Vector3::new(
-            (u as f64 + 0.5 - k.cx) / k.fx * z,
-            (v as f64 + 0.5 - k.cy) / k.fy * z,
-            z,
-        )
+        k.point_at(u, v, self.depth[i] as f64).coords
     }
 
     /// Cosine between the pixel's view ray and the surface normal (1: facing the camera).
