@@ -186,10 +186,10 @@ fn check_request(req: &ImportRequest) -> Result<()> {
 /// The largest side of the groups' bounding box, in file units.
 fn extent(groups: &BTreeMap<String, TriMesh>) -> f64 {
     let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-    for v in groups.values().flat_map(|g| &g.vertices) {
+    for (l, h) in groups.values().map(TriMesh::bounds) {
         for k in 0..3 {
-            lo[k] = lo[k].min(v[k]);
-            hi[k] = hi[k].max(v[k]);
+            lo[k] = lo[k].min(l[k]);
+            hi[k] = hi[k].max(h[k]);
         }
     }
     (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f64::max)
@@ -289,9 +289,11 @@ fn ambiguous(path: &Path, q: &Question) -> Error {
 fn centre_of_mass(groups: &[TriMesh]) -> Point3<f64> {
     let (mut mass, mut moment) = (0.0, Vector3::zeros());
     for g in groups {
-        let (v, c) = closed_volume(g)
-            .filter(|(v, _)| *v > 0.05 * hull_volume(g).0)
-            .unwrap_or_else(|| hull_volume(g));
+        let hull = hull_volume(g);
+        let (v, c) = match g.volume_and_centroid() {
+            closed if closed.0 > 0.05 * hull.0 => closed,
+            _ => hull,
+        };
         mass += v;
         moment += c.coords * v;
     }
@@ -300,18 +302,6 @@ fn centre_of_mass(groups: &[TriMesh]) -> Point3<f64> {
     } else {
         Point3::origin()
     }
-}
-
-/// Volume and centroid of a closed, outward-wound surface (divergence theorem over its triangles).
-fn closed_volume(g: &TriMesh) -> Option<(f64, Point3<f64>)> {
-    let (mut volume, mut moment) = (0.0, Vector3::zeros());
-    for t in &g.triangles {
-        let [a, b, c] = t.map(|i| Vector3::from(g.vertices[i as usize]));
-        let v = a.dot(&b.cross(&c)) / 6.0;
-        volume += v;
-        moment += (a + b + c) * (v / 4.0);
-    }
-    (volume > 0.0).then(|| (volume, Point3::from(moment / volume)))
 }
 
 fn hull_volume(g: &TriMesh) -> (f64, Point3<f64>) {

@@ -131,13 +131,25 @@ impl TriMesh {
     /// Signed volume enclosed (m³): the divergence theorem over the triangles. Exact for a closed,
     /// consistently wound surface; for an open one it is what the open surface and the origin enclose.
     pub fn volume(&self) -> f64 {
-        self.triangles
-            .iter()
-            .map(|t| {
-                let [a, b, c] = t.map(|i| Point3::from(self.vertices[i as usize]));
-                a.coords.dot(&b.coords.cross(&c.coords)) / 6.0
-            })
-            .sum()
+        self.volume_and_centroid().0
+    }
+
+    /// Signed volume (as [`volume`](Self::volume)) and the centroid of that volume (the origin when
+    /// it is zero): each triangle's tetrahedron with the origin, weighted by its signed volume.
+    pub fn volume_and_centroid(&self) -> (f64, Point3<f64>) {
+        let (mut volume, mut moment) = (0.0, nalgebra::Vector3::zeros());
+        for t in &self.triangles {
+            let [a, b, c] = t.map(|i| Point3::from(self.vertices[i as usize]));
+            let v = a.coords.dot(&b.coords.cross(&c.coords)) / 6.0;
+            volume += v;
+            moment += (a.coords + b.coords + c.coords) * (v / 4.0);
+        }
+        let centroid = if volume != 0.0 {
+            Point3::from(moment / volume)
+        } else {
+            Point3::origin()
+        };
+        (volume, centroid)
     }
 
     /// Axis-aligned bounds (lo, hi); zero for an empty mesh.
