@@ -368,7 +368,8 @@ fn gltf_document(bytes: &[u8]) -> std::result::Result<gltf::Gltf, String> {
 
 /// The accessor types the glTF reader assumes: positions float VEC3, indices unsigned SCALAR. The
 /// `gltf` crate does not check them and reaches `unreachable!()` on float indices (found by
-/// tests/fuzz.rs: `a_glb_with_float_indices_is_refused_not_a_panic`).
+/// tests/fuzz.rs: `a_glb_with_float_indices_is_refused_not_a_panic`), and underflows on an empty
+/// accessor.
 fn check_accessors(prim: &gltf::Primitive, node: usize) -> std::result::Result<(), String> {
     use gltf::accessor::{DataType, Dimensions};
     if let Some(p) = prim.get(&gltf::Semantic::Positions) {
@@ -377,6 +378,19 @@ fn check_accessors(prim: &gltf::Primitive, node: usize) -> std::result::Result<(
                 "node `{node}`: POSITION must be float VEC3, not {:?} {:?}",
                 p.data_type(),
                 p.dimensions()
+            ));
+        }
+    }
+    // An accessor of count 0 underflows `count - 1` inside the crate's reader (found by tests/fuzz.rs).
+    for a in prim
+        .get(&gltf::Semantic::Positions)
+        .into_iter()
+        .chain(prim.indices())
+    {
+        if a.count() == 0 {
+            return Err(format!(
+                "node `{node}`: accessor {} holds no elements",
+                a.index()
             ));
         }
     }
