@@ -8,6 +8,7 @@ use clap::{Parser, Subcommand};
 use partgrasp::output::recording::RecordMode;
 use partgrasp::run::manifest::EngineChoice;
 use partgrasp::stage::physics::EngineKind;
+use partgrasp::stage::segment::corrupt::{self, CorruptionKind};
 use partgrasp::stage::segment::SegmenterKind;
 use partgrasp::stage::sensor::SensorKind;
 
@@ -366,7 +367,7 @@ pub struct RunArgs {
     pub scenario: Option<PathBuf>,
     /// Continue an interrupted run in this directory: its manifest names the scenario (whose hash must
     /// still match) and the options it ran with; finished episodes are kept, the rest are run.
-    #[arg(long, conflicts_with_all = ["out", "only", "sensor", "segmenter", "captures", "engine", "record", "shard", "resume_if_exists"])]
+    #[arg(long, conflicts_with_all = ["out", "only", "sensor", "segmenter", "corrupt", "captures", "engine", "record", "shard", "resume_if_exists"])]
     pub resume: Option<PathBuf>,
     /// Run only shard K of N (0-based): the episodes whose id hashes to K (an `--engine both` pair
     /// stays together). Without it, a Slurm array task takes its place in the array
@@ -397,6 +398,11 @@ pub struct RunArgs {
     /// `remote` (the HTTP server in the scenario's `[settings.remote_segmenter]`).
     #[arg(long, value_enum)]
     pub segmenter: Option<SegmenterKind>,
+    /// Sweep corruptions of the oracle's mask instead of the scenario's [settings.corruption]:
+    /// KIND=S1,S2,… (repeatable; erode, dilate, bleed and shift take metres, dropout and truncate a
+    /// fraction, swap a probability). Every episode runs once per strength and once uncorrupted.
+    #[arg(long, value_name = "KIND=STRENGTHS", value_parser = corrupt::parse_flag)]
+    pub corrupt: Vec<(CorruptionKind, Vec<f64>)>,
     /// Also write every episode's capture to <run dir>/captures/<episode id>/.
     #[arg(long)]
     pub captures: bool,

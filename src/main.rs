@@ -17,6 +17,7 @@ use partgrasp::run::dir::{load_report, RunDir};
 use partgrasp::run::manifest::RunOptions;
 use partgrasp::run::{self, RunRequest};
 use partgrasp::stage::physics::{EngineKind, PhysicsSettings};
+use partgrasp::stage::segment::corrupt::CorruptionSweep;
 use partgrasp::tools::{self, validate_physics, validate_sensor};
 
 use cli::{Cli, Command, ObjectsCommand, RunArgs, SegmenterCommand};
@@ -151,6 +152,8 @@ fn run(args: RunArgs) -> Result<()> {
                 only: args.only,
                 sensor: args.sensor,
                 segmenter: args.segmenter,
+                corrupt: (!args.corrupt.is_empty())
+                    .then(|| Box::new(CorruptionSweep::from_flags(&args.corrupt))),
                 engine: args.engine,
                 captures: args.captures,
                 record: Default::default(),

@@ -342,17 +342,9 @@ fn report_html_is_self_contained() {
     assert!(!html.contains("<script") && !html.contains("<link"));
 }
 
-/// Renders report.html in headless Chromium (Debian's `chromium`; `.ci/run` installs it and runs this
-/// test) and saves a screenshot; set PARTGRASP_SCREENSHOT to keep it somewhere.
-#[test]
-#[ignore = "needs chromium; .ci/run installs it and runs this"]
-fn report_html_renders_in_headless_chromium() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = smoke_run_with(dir.path(), &["--thumbnails", "all"]);
-    let page = out.join("report.html");
-    let shot = std::env::var_os("PARTGRASP_SCREENSHOT")
-        .map(std::path::PathBuf::from)
-        .unwrap_or_else(|| dir.path().join("report.png"));
+/// Renders `page` in headless Chromium: its DOM after layout, and a screenshot at `shot` (checked to
+/// be a PNG with something on it).
+fn render_in_chromium(page: &std::path::Path, shot: &std::path::Path, size: &str) -> String {
     let chromium = ["chromium", "chromium-browser"]
         .into_iter()
         .find(|c| Command::new(c).arg("--version").output().is_ok())
@@ -374,7 +366,39 @@ fn report_html_renders_in_headless_chromium() {
         "{}",
         String::from_utf8_lossy(&dom.stderr)
     );
-    let dom = String::from_utf8_lossy(&dom.stdout);
+    let status = Command::new(chromium)
+        .args(headless)
+        .arg(format!("--screenshot={}", shot.display()))
+        .args([&format!("--window-size={size}"), &url])
+        .output()
+        .unwrap();
+    assert!(
+        status.status.success(),
+        "{}",
+        String::from_utf8_lossy(&status.stderr)
+    );
+    let png = std::fs::read(shot).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+    assert!(png.len() > 10_000, "a blank page would be tiny");
+    String::from_utf8_lossy(&dom.stdout).into_owned()
+}
+
+/// Where a test's screenshot goes: `$var` when set (to keep it), else `dir/name`.
+fn screenshot_path(var: &str, dir: &std::path::Path, name: &str) -> std::path::PathBuf {
+    std::env::var_os(var)
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| dir.join(name))
+}
+
+/// Renders report.html in headless Chromium (Debian's `chromium`; `.ci/run` installs it and runs this
+/// test) and saves a screenshot; set PARTGRASP_SCREENSHOT to keep it somewhere.
+#[test]
+#[ignore = "needs chromium; .ci/run installs it and runs this"]
+fn report_html_renders_in_headless_chromium() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = smoke_run_with(dir.path(), &["--thumbnails", "all"]);
+    let shot = screenshot_path("PARTGRASP_SCREENSHOT", dir.path(), "report.png");
+    let dom = render_in_chromium(&out.join("report.html"), &shot, "1100,1300");
     assert!(
         dom.contains("<svg") && dom.contains("partgrasp report"),
         "{dom}"
@@ -383,20 +407,52 @@ fn report_html_renders_in_headless_chromium() {
         dom.contains("<img src=\"thumbnails/"),
         "the episodes' thumbnails"
     );
-    let status = Command::new(chromium)
-        .args(headless)
-        .arg(format!("--screenshot={}", shot.display()))
-        .args(["--window-size=1100,1300", &url])
-        .output()
+}
+
+/// A corruption sweep's report.html draws the error-to-outcome curve, in headless Chromium: a panel
+/// per robot with a line per kind (grasp20-quick's mug and hammer, both robots, two kinds at two
+/// strengths); set PARTGRASP_CORRUPTION_SCREENSHOT to keep the screenshot.
+#[test]
+#[ignore = "needs chromium; .ci/run installs it and runs this"]
+fn a_corruption_sweeps_curve_renders_in_headless_chromium() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let status = common::partgrasp()
+        .args([
+            "run",
+            "scenarios/grasp20-corrupt.toml",
+            "--quiet",
+            "--thumbnails",
+            "none",
+        ])
+        .args([
+            "--corrupt",
+            "dilate=0.01,0.02",
+            "--corrupt",
+            "dropout=0.5,0.95",
+        ])
+        .args(["--only", "mug-", "--out"])
+        .arg(&out)
+        .status()
         .unwrap();
-    assert!(
-        status.status.success(),
-        "{}",
-        String::from_utf8_lossy(&status.stderr)
+    assert!(status.success());
+    let shot = screenshot_path("PARTGRASP_CORRUPTION_SCREENSHOT", dir.path(), "curve.png");
+    let dom = render_in_chromium(&out.join("report.html"), &shot, "1100,1500");
+    let section = &dom[dom
+        .find("id=\"corruption\"")
+        .expect("the corruption section")..];
+    for robot in ["franka_panda", "ur5e_shadow"] {
+        assert!(
+            section.contains(&format!("achieved IoU, {robot}")),
+            "a panel for {robot}"
+        );
+    }
+    assert_eq!(
+        section.matches("<polyline").count(),
+        4,
+        "a line per kind and robot"
     );
-    let png = std::fs::read(&shot).unwrap();
-    assert_eq!(&png[1..4], b"PNG");
-    assert!(png.len() > 10_000, "a blank page would be tiny");
+    assert!(section.contains(">dilate</text>") && section.contains(">dropout</text>"));
 }
 
 /// The JUnit XML of `compare` validates against the Jenkins xunit-plugin JUnit schema (junit-10.xsd, as

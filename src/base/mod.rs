@@ -1,5 +1,6 @@
-//! The bottom layer: math helpers and the error type. Imports nothing of ours.
+//! The bottom layer: math helpers, point neighbourhoods and the error type. Imports nothing of ours.
 
 pub mod bounds;
 pub mod error;
 pub mod math;
+pub mod neighbors;

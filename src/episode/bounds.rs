@@ -10,6 +10,7 @@
 //! still checks cross-field conditions (p1 < p2).
 
 use crate::base::bounds::{rule, Bound, Rule};
+use crate::stage::segment::corrupt::MAX_DISTANCE;
 
 use Bound::{AboveTo, Closed, Int};
 
@@ -409,4 +410,37 @@ pub const SETTINGS_RULES: &[Rule] = &[
         Closed(0.0, 1.0),
         "a score threshold",
     ),
+    // oracle-mask corruption sweep (`stage::segment::corrupt`)
+    rule("corruption.seed", Int(0, i64::MAX), "a seed"),
+    rule(
+        "corruption.erode[]",
+        Closed(0.0, MAX_DISTANCE),
+        "a distance (m)",
+    ),
+    rule(
+        "corruption.dilate[]",
+        Closed(0.0, MAX_DISTANCE),
+        "a distance (m)",
+    ),
+    rule(
+        "corruption.bleed[]",
+        Closed(0.0, MAX_DISTANCE),
+        "a distance (m)",
+    ),
+    rule(
+        "corruption.shift[]",
+        Closed(0.0, MAX_DISTANCE),
+        "a distance (m)",
+    ),
+    rule(
+        "corruption.dropout[]",
+        Closed(0.0, 1.0),
+        "a fraction of the mask",
+    ),
+    rule(
+        "corruption.truncate[]",
+        Closed(0.0, 1.0),
+        "a fraction of the mask",
+    ),
+    rule("corruption.swap[]", Closed(0.0, 1.0), "a probability"),
 ];

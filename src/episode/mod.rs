@@ -32,6 +32,7 @@ use crate::stage::plan::{plan_grasp, GraspPlan, PlanError};
 use crate::stage::score::{
     judge, segmentation_iou, ExecutionTrace, FailureReason, GripRule, ScoreSettings,
 };
+use crate::stage::segment::corrupt::{corrupt, Corruption, CorruptionSweep};
 use crate::stage::segment::{
     resolve_part, OracleSegmenter, PartSegmenter, Prompt, PromptForm, SegmenterKind,
 };
@@ -65,6 +66,9 @@ pub struct EpisodeSpec {
     /// The episode (same scene, another engine) whose grasp plan this one executes (`--engine both`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub plan_from: Option<String>,
+    /// The corruption of the oracle's mask this episode runs under (`[settings.corruption]`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub corruption: Option<Corruption>,
 }
 
 /// All settings that shape an episode, with documented defaults.
@@ -84,6 +88,9 @@ pub struct EpisodeSettings {
     pub invariants: InvariantBounds,
     /// The HTTP segmenter's address and limits (`segmenter = "remote"`).
     pub remote_segmenter: crate::stage::segment::remote::RemoteSettings,
+    /// The oracle-mask corruptions a run sweeps (`[settings.corruption]`); none by default.
+    #[serde(skip_serializing_if = "CorruptionSweep::is_empty")]
+    pub corruption: CorruptionSweep,
 }
 
 impl EpisodeSettings {

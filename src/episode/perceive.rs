@@ -438,6 +438,17 @@ fn segment(
         SegmenterKind::Oracle => OracleSegmenter::new(cx.object, truth).segment(cloud, &prompt),
         kind => cx.resources.models.get(kind)?.segment(cloud, &prompt),
     });
+    let mask = match (&cx.spec.corruption, cx.spec.segmenter) {
+        (Some(c), SegmenterKind::Oracle) => mask.map(|m| {
+            let out = corrupt(&m, cloud, truth, cx.target_part as u16, c);
+            rec.corruption_part = out
+                .other_part
+                .and_then(|p| cx.object.parts.get(p as usize))
+                .map(|p| p.name.clone());
+            out.mask
+        }),
+        _ => mask,
+    };
     rec.segment_ms += ms(t);
     if let Some(tr) = &mut ex.trace {
         tr.capture = Some(CaptureTrace {

@@ -21,6 +21,13 @@ pub struct EpisodeRecord {
     /// (absent otherwise): what pairs the two for the agreement table.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub plan_from: Option<String>,
+    /// The corruption of the oracle's mask the episode ran under (absent when none); its achieved IoU
+    /// is `seg_iou`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub corruption: Option<Corruption>,
+    /// The other part a `bleed` or `swap` corruption used (the distractor, the wrong part).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub corruption_part: Option<String>,
     pub placement: usize,
     pub placement_seed: u64,
     pub seed: u64,
@@ -99,6 +106,8 @@ impl EpisodeRecord {
             segmenter: spec.segmenter,
             sensor: spec.sensor,
             plan_from: spec.plan_from.clone(),
+            corruption: spec.corruption,
+            corruption_part: None,
             placement: spec.placement,
             placement_seed: spec.placement_seed,
             seed: spec.seed,

@@ -14,6 +14,7 @@ use crate::output::report::{ScenarioThresholds, UnavailableRobot};
 use crate::run::scenario::Scenario;
 use crate::run::shard::Shard;
 use crate::stage::physics::EngineKind;
+use crate::stage::segment::corrupt::CorruptionSweep;
 use crate::stage::segment::SegmenterKind;
 use crate::stage::sensor::SensorKind;
 
@@ -39,6 +40,9 @@ pub struct RunOptions {
     pub segmenter: Option<SegmenterKind>,
     #[serde(default)]
     pub engine: Option<EngineChoice>,
+    /// `--corrupt`: the oracle-mask corruptions swept instead of the scenario's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub corrupt: Option<Box<CorruptionSweep>>,
     /// `--captures`: every episode's capture under `<run dir>/captures/`.
     #[serde(default)]
     pub captures: bool,
@@ -67,6 +71,9 @@ impl RunOptions {
         }
         if let Some(segmenter) = self.segmenter {
             scenario.set_segmenter(segmenter)?;
+        }
+        if let Some(sweep) = &self.corrupt {
+            scenario.set_corruption(sweep.as_ref().clone())?;
         }
         match self.engine {
             Some(EngineChoice::Rapier) => scenario.set_engine(EngineKind::Rapier),

@@ -12,6 +12,7 @@ pub mod merge;
 pub mod replay;
 pub mod scenario;
 pub mod shard;
+pub mod sweep;
 
 use std::path::PathBuf;
 use std::time::Instant;

@@ -401,6 +401,7 @@ pub fn page(report: &Report, records: &[EpisodeRecord], media: &EpisodeMedia) ->
             s.push_str("</table>");
         }
     }
+    s.push_str(&super::corruption::html(&report.corruption));
     s.push_str(&timings_table(&report.timings));
     let _ = writeln!(
         s,

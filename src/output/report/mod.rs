@@ -14,6 +14,7 @@ use crate::stage::physics::EngineKind;
 
 pub mod agreement;
 pub mod compare;
+pub mod corruption;
 pub mod html;
 pub mod timings;
 
@@ -385,10 +386,29 @@ pub struct Report {
     /// Episodes of the scenario this run lacks (a partial merge of shards), in scenario order.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub missing_episodes: Vec<String>,
+    /// A corruption sweep's curve (`[settings.corruption]`): per robot, kind and strength. The
+    /// numbers above count only the sweep's uncorrupted episodes.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub corruption: Vec<corruption::CorruptionRow>,
 }
 
 impl Report {
+    /// The report of a run's `records`. In a corruption sweep, the per-object and overall numbers are
+    /// the uncorrupted episodes' and the corrupted ones fill [`Report::corruption`].
     pub fn new(records: &[EpisodeRecord]) -> Self {
+        let curve = corruption::rows(records);
+        let clean: Vec<EpisodeRecord>;
+        let all = records;
+        let records = if curve.is_empty() {
+            records
+        } else {
+            clean = records
+                .iter()
+                .filter(|r| r.corruption.is_none())
+                .cloned()
+                .collect();
+            &clean
+        };
         let n = records.len();
         let ok = records.iter().filter(|r| r.success).count();
         let ious: Vec<f64> = records.iter().filter_map(|r| r.seg_iou).collect();
@@ -425,8 +445,9 @@ impl Report {
             thresholds: Default::default(),
             unavailable_robots: Vec::new(),
             agreement: agreement::agreement(records),
-            timings: timings::Timings::new(records),
+            timings: timings::Timings::new(all),
             missing_episodes: Vec::new(),
+            corruption: curve,
         }
     }
 
@@ -653,6 +674,9 @@ impl Report {
         }
         if let Some(a) = &self.agreement {
             let _ = writeln!(s, "\n{}", a.markdown());
+        }
+        if !self.corruption.is_empty() {
+            let _ = writeln!(s, "\n{}", corruption::markdown(&self.corruption));
         }
         let _ = write!(s, "\n{}", self.timings.markdown());
         s

@@ -3,13 +3,12 @@
 
 mod antipodal;
 mod dexterous;
-mod neighbors;
 
 use nalgebra::{Point3, Vector3};
 
+pub use crate::base::neighbors::{estimate_normals, VoxelGrid};
 pub use antipodal::{AntipodalGenerator, AntipodalSettings};
 pub use dexterous::{DexterousGenerator, DexterousSettings, HandModel};
-pub use neighbors::{estimate_normals, VoxelGrid};
 
 use crate::base::math::Iso;
 pub use crate::model::grasp::{GraspCandidate, HandGrasp};

@@ -4,6 +4,7 @@
 //! The [`OracleSegmenter`] is the one backend that reads ground truth; it is built per episode from the
 //! episode's [`GroundTruth`], so no other segmenter can reach it.
 
+pub mod corrupt;
 pub mod remote;
 pub mod tensor_file;
 pub mod text;

@@ -7,6 +7,8 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
+mod check;
+
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use xxhash_rust::xxh3::xxh3_64;
@@ -22,6 +24,7 @@ use crate::model::scene::{Layout, ObjectSpec, Scene};
 use crate::output::recording::{RecordMode, RecordTarget, RecordingContext};
 pub use crate::output::report::{ScenarioThresholds, UnavailableRobot};
 use crate::stage::physics::EngineKind;
+use crate::stage::segment::corrupt::CorruptionSweep;
 use crate::stage::segment::{resolve_part, PromptForm, SegmenterKind};
 use crate::stage::sensor::{
     back_project, DepthSensor, GroundTruth, PointCloud, SceneGeometry, SensorKind,
@@ -145,7 +148,7 @@ impl Availability {
 fn parse_file(text: &str, path: &Path) -> Result<ScenarioFile> {
     let file: ScenarioFile =
         crate::base::error::parse_toml_bounded(path, text, super::bounds::SCENARIO_SECTIONS)?;
-    check_file(path, &file)?;
+    check::check_file(path, &file)?;
     Ok(file)
 }
 
@@ -153,117 +156,6 @@ fn parse_file(text: &str, path: &Path) -> Result<ScenarioFile> {
 /// (fuzzing).
 pub fn check_text(text: &str, path: &Path) -> Result<()> {
     parse_file(text, path).map(|_| ())
-}
-
-/// What the scenario file must hold before anything is loaded from it.
-fn check_file(path: &Path, file: &ScenarioFile) -> Result<()> {
-    // The name is the run's folder under `--runs`: `../x` would write outside it, `` into it.
-    let safe = |c: char| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.');
-    if file.name.is_empty()
-        || file.name.len() > 64
-        || file.name.starts_with('.')
-        || !file.name.chars().all(safe)
-    {
-        return Err(Error::invalid(
-            path,
-            "name",
-            format!(
-                "1-64 characters of A-Z a-z 0-9 _ - . not starting with `.` (it names the run's \
-                 folder), not {:?}",
-                file.name
-            ),
-        ));
-    }
-    check_distinct(path, file)?;
-    if file.robots.is_empty() {
-        return Err(Error::invalid(
-            path,
-            "robots",
-            "at least one robot (a folder under robots_dir)",
-        ));
-    }
-    if file.placements == 0 {
-        return Err(Error::invalid(
-            path,
-            "placements",
-            "a positive number of seeded placements",
-        ));
-    }
-    if file.prompt_forms.is_empty() {
-        return Err(Error::invalid(
-            path,
-            "prompt_forms",
-            "at least one of \"{part}\", \"{part} of a {object}\"",
-        ));
-    }
-    if file.objects.is_empty() {
-        return Err(Error::invalid(
-            path,
-            "objects",
-            "at least one [[objects]] entry",
-        ));
-    }
-    let episodes = [
-        file.objects.len(),
-        file.robots.len(),
-        file.prompt_forms.len(),
-        file.placements,
-    ]
-    .iter()
-    .try_fold(1usize, |n, &k| n.checked_mul(k));
-    if episodes.is_none_or(|n| n > super::bounds::MAX_EPISODES) {
-        return Err(Error::invalid(
-            path,
-            "placements",
-            format!(
-                "objects × robots × prompt forms × placements at most {} episodes",
-                super::bounds::MAX_EPISODES
-            ),
-        ));
-    }
-    for (field, v) in [
-        ("thresholds.min_success", file.thresholds.min_success),
-        ("thresholds.max_drop", file.thresholds.max_drop),
-        ("thresholds.max_fault_rate", file.thresholds.max_fault_rate),
-    ] {
-        if v.is_some_and(|v| !(0.0..=1.0).contains(&v)) {
-            return Err(Error::invalid(path, field, "a fraction between 0 and 1"));
-        }
-    }
-    file.settings
-        .sensor
-        .validate()
-        .map_err(|(field, expected)| Error::invalid(path, field, expected))?;
-    Ok(())
-}
-
-/// Each object × part, robot and prompt form at most once: a repeat would run its episodes twice under
-/// the same ids and count them once.
-fn check_distinct(path: &Path, file: &ScenarioFile) -> Result<()> {
-    let twice = |field: String, what: String| {
-        Err(Error::invalid(
-            path,
-            field,
-            format!("each entry once; {what} is listed twice"),
-        ))
-    };
-    let mut objects = std::collections::BTreeSet::new();
-    for (i, o) in file.objects.iter().enumerate() {
-        if !objects.insert((&o.name, &o.part)) {
-            return twice(format!("objects[{i}]"), format!("{} / {}", o.name, o.part));
-        }
-    }
-    for (i, r) in file.robots.iter().enumerate() {
-        if file.robots[..i].contains(r) {
-            return twice(format!("robots[{i}]"), format!("`{r}`"));
-        }
-    }
-    for (i, f) in file.prompt_forms.iter().enumerate() {
-        if file.prompt_forms[..i].contains(f) {
-            return twice(format!("prompt_forms[{i}]"), format!("{:?}", f.label()));
-        }
-    }
-    Ok(())
 }
 
 /// The scenario's objects, each checked to have the part its entry names.
@@ -397,12 +289,13 @@ fn expand(
                         placement_seed,
                         seed: episode_seed,
                         plan_from: None,
+                        corruption: None,
                     });
                 }
             }
         }
     }
-    specs
+    super::sweep::expand(specs, &file.settings.corruption)
 }
 
 /// Stable 64-bit seed from a tuple of fields (xxh3 of their bytes, `\0`-separated).
@@ -499,6 +392,8 @@ impl Scenario {
 
     /// Runs every episode with segmenter `segmenter` instead of the file's (`--segmenter`).
     pub fn set_segmenter(&mut self, segmenter: SegmenterKind) -> Result<()> {
+        let sweep = &self.settings.corruption;
+        super::sweep::check_segmenter(&self.path, "--segmenter", sweep, segmenter)?;
         for spec in &mut self.specs {
             spec.segmenter = segmenter;
         }
@@ -563,6 +458,19 @@ impl Scenario {
             }),
             None => Ok(()),
         }
+    }
+
+    /// Sweeps `sweep` instead of the file's `[settings.corruption]` (`--corrupt`).
+    pub fn set_corruption(&mut self, sweep: CorruptionSweep) -> Result<()> {
+        sweep
+            .validate()
+            .map_err(|(field, expected)| Error::invalid(&self.path, field, expected))?;
+        for spec in &self.specs {
+            super::sweep::check_segmenter(&self.path, "--corrupt", &sweep, spec.segmenter)?;
+        }
+        self.specs = super::sweep::expand(super::sweep::base_of(&self.specs), &sweep);
+        self.settings.corruption = sweep;
+        Ok(())
     }
 
     /// Runs every episode on `engine` instead of the file's.
