@@ -263,7 +263,7 @@ fn malformed_prompts_are_errors_not_empty_masks() {
 }
 
 #[test]
-fn oracle_rejects_unknown_parts_and_other_objects() {
+fn oracle_masks_nothing_for_a_part_the_object_lacks_and_rejects_other_objects() {
     use partgrasp::stage::segment::{OracleSegmenter, PartSegmenter};
     use partgrasp::stage::sensor::{GroundTruth, PointCloud};
     let mug = common::object("mug");
@@ -274,13 +274,11 @@ fn oracle_rejects_unknown_parts_and_other_objects() {
         points: vec![nalgebra::Point3::origin(); 2],
     };
     let oracle = OracleSegmenter::new(&mug, &truth);
-    let err = oracle
+    // An absent part's right answer (docs/scoring.md, "Absent parts"): an empty mask.
+    let none = oracle
         .segment(&cloud, &Prompt::parse("spout").unwrap())
-        .unwrap_err();
-    assert!(
-        err.to_string().contains("spout") && err.to_string().contains("handle"),
-        "{err}"
-    );
+        .unwrap();
+    assert_eq!(none.mask, vec![false, false]);
     let err = oracle
         .segment(&cloud, &Prompt::parse("handle of a kettle").unwrap())
         .unwrap_err();

@@ -191,6 +191,30 @@ fn violations_name_each_crossed_bound() {
     assert!(v[4].contains("sank 50.0 mm into the table"), "{v:?}");
 }
 
+/// Regression (issue 40): grasp20-parts' Franka closed onto a ladle bowl's rim until its fingers reached
+/// their target; commanded 0.05 N, measured 0.1 N, the ratio 1.95 was scored `sim_fault` ("grip force
+/// 0.1 N is 1.95× the commanded 0.0 N"). Fingers commanded next to nothing squeeze nothing to check.
+#[test]
+fn a_grip_commanded_at_next_to_nothing_is_not_a_sim_fault() {
+    let bounds = EpisodeSettings::default().invariants;
+    let settled = PhysicsInvariants {
+        grip_force_commanded_n: Some(0.05),
+        grip_force_mean_n: Some(0.0975),
+        ..Default::default()
+    };
+    assert!(settled.violations(&bounds).is_empty());
+    let weak = PhysicsInvariants {
+        grip_force_commanded_n: Some(70.0),
+        grip_force_mean_n: Some(46.7),
+        ..Default::default()
+    };
+    assert_eq!(
+        weak.violations(&bounds).len(),
+        1,
+        "a real grip below its band still is"
+    );
+}
+
 /// Regression: MuJoCo dropped grasp20's bottle 51 m through the table while the hand closed on its cap,
 /// and the episode was scored `slipped` (the grasped point "rose -50964.6 mm"). An object that sinks
 /// into the table is a physics fault; records written before the sink was measured carry none.

@@ -69,6 +69,9 @@ pub struct EpisodeSpec {
     /// The corruption of the oracle's mask this episode runs under (`[settings.corruption]`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub corruption: Option<Corruption>,
+    /// The prompt names a part the object does not have (`absent = true`).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub absent_part: bool,
 }
 
 /// All settings that shape an episode, with documented defaults.
@@ -342,13 +345,22 @@ impl Episode<'_> {
             resources,
         } = *self;
         let robot = &rig.robot;
-        let Some(target_part) = resolve_part(object, &spec.part) else {
-            rec.fail(
-                FailureReason::SegmenterFault,
-                format!("object {} has no part `{}`", object.name, spec.part),
-            );
-            return Ok(0.0);
-        };
+        let target_part = resolve_part(object, &spec.part);
+        // A scenario checks this at load; a spec built in code is a run error, never a verdict.
+        if target_part.is_some() == spec.absent_part {
+            let message = match target_part {
+                Some(p) => format!(
+                    "is marked absent, but the {} has it ({})",
+                    object.name, object.parts[p].name
+                ),
+                None => format!(
+                    "names part `{}`, which the {} does not have",
+                    spec.part, object.name
+                ),
+            };
+            let prompt = spec.prompt.clone();
+            return Err((Error::Prompt { prompt, message }, 0.0));
+        }
         let scene = Scene::place(layout, object, spec.placement_seed);
 
         // Settle, then move to the observation pose.

@@ -11,7 +11,8 @@ use crate::stage::sensor::coverage::{coverage, CoverageRule, ABOVE_TABLE};
 pub(super) struct Context<'a> {
     pub(super) spec: &'a EpisodeSpec,
     pub(super) scene: &'a Scene,
-    pub(super) target_part: usize,
+    /// `None`: the prompt names a part the object does not have (an absent-part episode).
+    pub(super) target_part: Option<usize>,
     pub(super) object: &'a ObjectSpec,
     pub(super) settings: &'a EpisodeSettings,
     pub(super) resources: &'a EpisodeResources,
@@ -30,7 +31,14 @@ pub(super) fn observe_and_grasp(
     observe(ex, cx.settings)?;
     rec.settle_ms = ms(t);
     let (object_at_capture, chosen) = match leader {
-        None => perceive_and_plan(ex, cx, rec)?,
+        None => match perceive_and_plan(ex, cx, rec) {
+            // An absent part's right answer: too little mask to grasp, so no grasp is tried.
+            Err(Stop::Failed(FailureReason::NoPartPoints, _)) if cx.target_part.is_none() => {
+                rec.success = true;
+                return Ok(());
+            }
+            planned => planned?,
+        },
         Some(leader) => follow(ex, leader, rec)?,
     };
     *chosen_out = Some(chosen.clone());
@@ -231,7 +239,12 @@ fn judge_episode(rig: &RobotRig, cx: &Context, trace: &ExecutionTrace, rec: &mut
         None => GripRule::Fingers(&rig.finger_links),
         Some(hand) => GripRule::Opposition(hand),
     };
-    let verdict = judge(trace, cx.target_part, grip, &cx.settings.score);
+    // An absent part has no index: every contact is off it, and any grasp of the object is false.
+    let target = cx.target_part.unwrap_or(usize::MAX);
+    let mut verdict = judge(trace, target, grip, &cx.settings.score);
+    if cx.target_part.is_none() {
+        verdict.failure = Some(FailureReason::FalseGrasp);
+    }
     rec.lifted = verdict.lifted;
     rec.on_part = verdict.on_part;
     rec.success = verdict.failure.is_none();
@@ -242,12 +255,23 @@ fn judge_episode(rig: &RobotRig, cx: &Context, trace: &ExecutionTrace, rec: &mut
     rec.hold_contacts_on_part = trace
         .hold_contacts
         .iter()
-        .filter(|c| c.part == cx.target_part)
+        .filter(|c| Some(c.part) == cx.target_part)
         .count();
     rec.hold_contacts_off_part = trace.hold_contacts.len() - rec.hold_contacts_on_part;
     if let Some(reason) = verdict.failure {
         let detail = match reason {
             FailureReason::WrongPart => wrong_part_detail(robot, cx, trace),
+            FailureReason::FalseGrasp => format!(
+                "the {} has no {}, and the robot grasped it anyway ({}; grasped point rose {:.1} mm)",
+                cx.object.name,
+                cx.spec.part,
+                if trace.hold_contacts.is_empty() {
+                    "no contact at the end of the hold".to_string()
+                } else {
+                    wrong_part_detail(robot, cx, trace)
+                },
+                trace.rise_end * 1e3
+            ),
             FailureReason::Collision => {
                 format!("approach pushed the object {:.1} mm", trace.approach_push * 1e3)
             }
@@ -270,7 +294,7 @@ fn wrong_part_detail(robot: &Robot, cx: &Context, trace: &ExecutionTrace) -> Str
     for c in trace
         .hold_contacts
         .iter()
-        .filter(|c| c.part != cx.target_part)
+        .filter(|c| Some(c.part) != cx.target_part)
     {
         touched
             .entry(cx.object.parts[c.part].name.as_str())
@@ -287,6 +311,11 @@ fn wrong_part_detail(robot: &Robot, cx: &Context, trace: &ExecutionTrace) -> Str
         })
         .collect();
     format!("contacts on {}", parts.join(", "))
+}
+
+/// Whether a point's true part is the prompt's (never, for an absent part).
+fn is_target(cx: &Context, part: Option<u16>) -> bool {
+    cx.target_part.is_some_and(|t| part == Some(t as u16))
 }
 
 /// What the camera captured, in the forms the next steps need.
@@ -400,7 +429,7 @@ fn capture(ex: &Executor, cx: &Context, rec: &mut EpisodeRecord) -> Result<Captu
     rec.true_part_points = truth
         .part_of_point
         .iter()
-        .filter(|p| **p == Some(cx.target_part as u16))
+        .filter(|p| is_target(cx, **p))
         .count();
     rec.object_pose = Some(pose7(&object_at_capture));
     rec.capture_ms += ms(t);
@@ -438,9 +467,9 @@ fn segment(
         SegmenterKind::Oracle => OracleSegmenter::new(cx.object, truth).segment(cloud, &prompt),
         kind => cx.resources.models.get(kind)?.segment(cloud, &prompt),
     });
-    let mask = match (&cx.spec.corruption, cx.spec.segmenter) {
-        (Some(c), SegmenterKind::Oracle) => mask.map(|m| {
-            let out = corrupt(&m, cloud, truth, cx.target_part as u16, c);
+    let mask = match (&cx.spec.corruption, cx.spec.segmenter, cx.target_part) {
+        (Some(c), SegmenterKind::Oracle, Some(target)) => mask.map(|m| {
+            let out = corrupt(&m, cloud, truth, target as u16, c);
             rec.corruption_part = out
                 .other_part
                 .and_then(|p| cx.object.parts.get(p as usize))
@@ -461,7 +490,7 @@ fn segment(
             truth: truth
                 .part_of_point
                 .iter()
-                .map(|p| *p == Some(cx.target_part as u16))
+                .map(|p| is_target(cx, *p))
                 .collect(),
         });
     }
@@ -477,7 +506,10 @@ fn segment(
         ));
     }
     rec.mask_points = mask.count();
-    rec.seg_iou = segmentation_iou(&mask, truth, cx.target_part);
+    // An absent part has no IoU: its right mask is empty (the report counts those apart).
+    rec.seg_iou = cx
+        .target_part
+        .and_then(|t| segmentation_iou(&mask, truth, t));
     if rec.mask_points < cx.settings.grasp.min_points_between {
         return Err(Stop::Failed(
             FailureReason::NoPartPoints,

@@ -28,6 +28,9 @@ pub struct EpisodeRecord {
     /// The other part a `bleed` or `swap` corruption used (the distractor, the wrong part).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub corruption_part: Option<String>,
+    /// The prompt named a part the object does not have: success is an empty mask and no grasp.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub absent_part: bool,
     pub placement: usize,
     pub placement_seed: u64,
     pub seed: u64,
@@ -108,6 +111,7 @@ impl EpisodeRecord {
             plan_from: spec.plan_from.clone(),
             corruption: spec.corruption,
             corruption_part: None,
+            absent_part: spec.absent_part,
             placement: spec.placement,
             placement_seed: spec.placement_seed,
             seed: spec.seed,

@@ -18,7 +18,13 @@ pub fn expand(base: Vec<EpisodeSpec>, sweep: &CorruptionSweep) -> Vec<EpisodeSpe
     let conditions = sweep.conditions();
     let mut specs = Vec::with_capacity(base.len() * (conditions.len() + 1));
     for spec in base {
-        for (kind, strength) in &conditions {
+        // An absent part has no mask to corrupt: its episode runs once, uncorrupted.
+        let conditions = if spec.absent_part {
+            &[][..]
+        } else {
+            &conditions[..]
+        };
+        for (kind, strength) in conditions {
             let corruption = Corruption {
                 kind: *kind,
                 strength: *strength,
@@ -30,7 +36,7 @@ pub fn expand(base: Vec<EpisodeSpec>, sweep: &CorruptionSweep) -> Vec<EpisodeSpe
             corrupted.corruption = Some(corruption);
             specs.push(corrupted);
         }
-        if sweep.baseline {
+        if sweep.baseline || spec.absent_part {
             specs.push(spec);
         }
     }

@@ -32,6 +32,9 @@ pub enum FailureReason {
     WrongPart,
     /// The simulation produced non-finite or physically implausible state.
     SimFault,
+    /// The prompt named a part the object does not have, and the robot grasped anyway: the segmenter
+    /// masked something (the right answer is an empty mask and no grasp).
+    FalseGrasp,
 }
 
 impl FailureReason {
@@ -46,6 +49,7 @@ impl FailureReason {
             FailureReason::Pivoted => "pivoted",
             FailureReason::WrongPart => "wrong_part",
             FailureReason::SimFault => "sim_fault",
+            FailureReason::FalseGrasp => "false_grasp",
         }
     }
 }

@@ -228,7 +228,24 @@ pub fn compare(baseline: &Report, candidate: &Report, thresholds: Thresholds) ->
     let engines = cross_engine(baseline, candidate);
     let key = |o: &ObjectSummary| {
         let engine = engines.is_none().then_some(o.engine);
-        (o.object.clone(), o.robot.clone(), engine)
+        (o.object.clone(), o.part.clone(), o.robot.clone(), engine)
+    };
+    // The part joins the object's name only where a run asks for one object by two parts.
+    let parts_of = |name: &str| {
+        baseline
+            .objects
+            .iter()
+            .filter(|o| o.object == name)
+            .map(|o| &o.part)
+            .collect::<std::collections::BTreeSet<_>>()
+            .len()
+    };
+    let name = |o: &ObjectSummary| {
+        if parts_of(&o.object) > 1 {
+            format!("{} {}", o.object, o.part)
+        } else {
+            o.object.clone()
+        }
     };
     let label = |o: &ObjectSummary| {
         if engines.is_some() {
@@ -242,23 +259,19 @@ pub fn compare(baseline: &Report, candidate: &Report, thresholds: Thresholds) ->
     for b in &baseline.objects {
         match candidate.objects.iter().find(|c| key(c) == key(b)) {
             Some(c) => objects.push(change(
-                &b.object,
+                &name(b),
                 &label(b),
                 (b.successes, b.verdicts()),
                 (c.successes, c.verdicts()),
             )),
-            None => unmatched.push(format!(
-                "{} × {} (baseline only)",
-                b.object,
-                b.robot_label()
-            )),
+            None => unmatched.push(format!("{} × {} (baseline only)", name(b), b.robot_label())),
         }
     }
     for c in &candidate.objects {
         if !baseline.objects.iter().any(|b| key(b) == key(c)) {
             unmatched.push(format!(
                 "{} × {} (candidate only)",
-                c.object,
+                name(c),
                 c.robot_label()
             ));
         }

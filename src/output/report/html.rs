@@ -21,6 +21,7 @@ fn colour(reason: &str) -> &'static str {
         "pivoted" => "#aec7e8",
         "wrong_part" => "#bcbd22",
         "sim_fault" => "#7f7f7f",
+        "false_grasp" => "#393b79",
         _ => "#17becf",
     }
 }
@@ -402,6 +403,7 @@ pub fn page(report: &Report, records: &[EpisodeRecord], media: &EpisodeMedia) ->
         }
     }
     s.push_str(&super::corruption::html(&report.corruption));
+    s.push_str(&super::absent::html(&report.absent_parts));
     s.push_str(&timings_table(&report.timings));
     let _ = writeln!(
         s,

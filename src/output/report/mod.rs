@@ -12,6 +12,7 @@ use crate::base::error::{Error, Result};
 use crate::episode::EpisodeRecord;
 use crate::stage::physics::EngineKind;
 
+pub mod absent;
 pub mod agreement;
 pub mod compare;
 pub mod corruption;
@@ -277,10 +278,16 @@ fn count_faults<'a>(records: impl IntoIterator<Item = &'a EpisodeRecord>) -> (us
 /// Groups records by (object, robot, engine), in name order.
 pub fn summarize(records: &[EpisodeRecord]) -> Vec<ObjectSummary> {
     // Keyed by the engine's name, so rows sort as they always have (mujoco before rapier).
-    let mut groups: BTreeMap<(String, String, &str), Vec<&EpisodeRecord>> = BTreeMap::new();
+    // An object asked for by two parts (grasp20-parts: a kettle's lid and spout) is two rows.
+    let mut groups: BTreeMap<(String, String, String, &str), Vec<&EpisodeRecord>> = BTreeMap::new();
     for r in records {
         groups
-            .entry((r.object.clone(), r.robot.clone(), r.engine.name()))
+            .entry((
+                r.object.clone(),
+                r.part.clone(),
+                r.robot.clone(),
+                r.engine.name(),
+            ))
             .or_default()
             .push(r);
     }
@@ -288,7 +295,7 @@ pub fn summarize(records: &[EpisodeRecord]) -> Vec<ObjectSummary> {
         records.iter().map(|r| r.engine.name()).collect();
     groups
         .into_iter()
-        .map(|((object, robot, _), rs)| {
+        .map(|((object, part, robot, _), rs)| {
             let ious: Vec<f64> = rs.iter().filter_map(|r| r.seg_iou).collect();
             let mut failures = BTreeMap::new();
             for r in &rs {
@@ -299,7 +306,7 @@ pub fn summarize(records: &[EpisodeRecord]) -> Vec<ObjectSummary> {
             let successes = rs.iter().filter(|r| r.success).count();
             let (sim_faults, segmenter_faults) = count_faults(rs.iter().copied());
             ObjectSummary {
-                part: rs[0].part.clone(),
+                part,
                 episodes: rs.len(),
                 successes,
                 success_interval: wilson_interval(
@@ -390,21 +397,27 @@ pub struct Report {
     /// numbers above count only the sweep's uncorrupted episodes.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub corruption: Vec<corruption::CorruptionRow>,
+    /// Absent-part episodes (a prompt for a part the object does not have), per object × part × robot
+    /// and per robot; the numbers above leave them out.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub absent_parts: Vec<absent::AbsentRow>,
 }
 
 impl Report {
-    /// The report of a run's `records`. In a corruption sweep, the per-object and overall numbers are
-    /// the uncorrupted episodes' and the corrupted ones fill [`Report::corruption`].
+    /// The report of a run's `records`. The per-object and overall numbers are those of the episodes
+    /// that ask for a part the object has, uncorrupted; a corruption sweep's corrupted episodes fill
+    /// [`Report::corruption`], absent-part episodes [`Report::absent_parts`].
     pub fn new(records: &[EpisodeRecord]) -> Self {
         let curve = corruption::rows(records);
+        let absent_parts = absent::rows(records);
         let clean: Vec<EpisodeRecord>;
         let all = records;
-        let records = if curve.is_empty() {
+        let records = if curve.is_empty() && absent_parts.is_empty() {
             records
         } else {
             clean = records
                 .iter()
-                .filter(|r| r.corruption.is_none())
+                .filter(|r| r.corruption.is_none() && !r.absent_part)
                 .cloned()
                 .collect();
             &clean
@@ -448,6 +461,7 @@ impl Report {
             timings: timings::Timings::new(all),
             missing_episodes: Vec::new(),
             corruption: curve,
+            absent_parts,
         }
     }
 
@@ -588,6 +602,9 @@ impl Report {
         for line in self.not_run_lines() {
             let _ = writeln!(s, "{line}");
         }
+        for line in absent::lines(&self.absent_parts) {
+            let _ = writeln!(s, "{line}");
+        }
         if let Some(a) = &self.agreement {
             s.push_str(&a.table());
         }
@@ -638,6 +655,9 @@ impl Report {
             let _ = writeln!(s, "> {line}\n");
         }
         let _ = writeln!(s, "{}\n", self.outcome_line());
+        for line in absent::lines(&self.absent_parts) {
+            let _ = writeln!(s, "{line}\n");
+        }
         if self.robots.len() > 1 {
             let _ = writeln!(
                 s,
@@ -677,6 +697,9 @@ impl Report {
         }
         if !self.corruption.is_empty() {
             let _ = writeln!(s, "\n{}", corruption::markdown(&self.corruption));
+        }
+        if !self.absent_parts.is_empty() {
+            let _ = writeln!(s, "\n{}", absent::markdown(&self.absent_parts));
         }
         let _ = write!(s, "\n{}", self.timings.markdown());
         s

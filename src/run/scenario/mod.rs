@@ -37,6 +37,10 @@ pub struct ObjectEntry {
     pub name: String,
     /// The target part (a part name or synonym of the object).
     pub part: String,
+    /// The part is one the object does not have (`"spout of a mug"`): the right answer is an empty
+    /// mask and no grasp, and the episode scores that (docs/scoring.md, "Absent parts").
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub absent: bool,
 }
 
 fn default_layout() -> PathBuf {
@@ -177,7 +181,18 @@ fn load_objects(
             ));
         }
         let object = ObjectSpec::load(&object_path)?;
-        if resolve_part(&object, &entry.part).is_none() {
+        if entry.absent {
+            if let Some(p) = resolve_part(&object, &entry.part) {
+                return Err(Error::invalid(
+                    path,
+                    format!("objects[{i}].part"),
+                    format!(
+                        "with absent = true, a part {} does not have; `{}` names its {}",
+                        entry.name, entry.part, object.parts[p].name
+                    ),
+                ));
+            }
+        } else if resolve_part(&object, &entry.part).is_none() {
             return Err(Error::invalid(
                 path,
                 format!("objects[{i}].part"),
@@ -290,6 +305,7 @@ fn expand(
                         seed: episode_seed,
                         plan_from: None,
                         corruption: None,
+                        absent_part: entry.absent,
                     });
                 }
             }

@@ -29,6 +29,11 @@ pub fn finger_squeeze(robot: &Robot, links: &[Iso], contacts: &[Contact], dt: f6
     (fingers > 0).then(|| total / fingers as f64)
 }
 
+/// Below this mean commanded grip force (N) the fingers are at their target and the grip-force ratio
+/// is not checked: 1 N is under 1.5 % of the Franka's 70 N and far above a settled finger's
+/// servo residual.
+pub const MIN_GRIP_COMMAND_N: f64 = 1.0;
+
 /// Bounds of the per-episode invariants. Defaults come from the validation scenes
 /// (`partgrasp validate-physics`; table in docs/physics.md), with margin for contact on curved parts.
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
@@ -104,7 +109,10 @@ impl PhysicsInvariants {
         }
         if let (Some(cmd), Some(mean)) = (self.grip_force_commanded_n, self.grip_force_mean_n) {
             // Only a grip that touches on both sides is a grip; an empty hand has nothing to check.
-            if cmd > 0.0 && mean > 0.0 {
+            // Nor does a hand whose fingers reached their target: closed onto a rim thinner than their
+            // travel left, they are commanded next to nothing (grasp20-parts' ladle bowl: 0.05 N
+            // commanded, 0.1 N measured), and the ratio of two such numbers is noise, not physics.
+            if cmd >= MIN_GRIP_COMMAND_N && mean > 0.0 {
                 let ratio = mean / cmd;
                 let [lo, hi] = bounds.grip_force_ratio;
                 if !(lo..=hi).contains(&ratio) {

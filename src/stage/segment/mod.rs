@@ -228,7 +228,8 @@ pub fn names_object(object: &ObjectSpec, phrase: &str) -> bool {
         || object.synonyms.iter().any(|s| normalize(s) == phrase)
 }
 
-/// Ground-truth segmentation: the points whose rays hit the named part.
+/// Ground-truth segmentation: the points whose rays hit the named part (none, for a part the object
+/// does not have).
 pub struct OracleSegmenter<'a> {
     object: &'a ObjectSpec,
     truth: &'a GroundTruth,
@@ -257,20 +258,14 @@ impl PartSegmenter for OracleSegmenter<'_> {
                 });
             }
         }
-        let part = resolve_part(self.object, &prompt.part).ok_or_else(|| Error::Prompt {
-            prompt: prompt.text.clone(),
-            message: format!(
-                "names part `{}`, which the {} does not have (parts: {})",
-                prompt.part,
-                self.object.name,
-                self.object
-                    .parts
-                    .iter()
-                    .map(|p| p.name.as_str())
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ),
-        })? as u16;
+        // A part the object does not have is in no point: the right mask is empty (an absent-part
+        // prompt, `"spout of a mug"`), not an error.
+        let Some(part) = resolve_part(self.object, &prompt.part) else {
+            return Ok(PartMask {
+                mask: vec![false; cloud.len()],
+            });
+        };
+        let part = part as u16;
         debug_assert_eq!(cloud.len(), self.truth.part_of_point.len());
         Ok(PartMask {
             mask: self

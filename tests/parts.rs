@@ -1,0 +1,109 @@
+//! Prompts for parts an object does not have (issue 40, `absent = true`): the right answer is an empty
+//! mask and no grasp; a grasp anyway is `false_grasp`, and the report counts absent-part episodes apart.
+
+mod common;
+
+use partgrasp::output::report::Report;
+use partgrasp::run::scenario::Scenario;
+use partgrasp::stage::score::FailureReason;
+
+fn mug_scenario(
+    dir: &std::path::Path,
+    segmenter: &str,
+    entries: &str,
+    extra: &str,
+) -> std::path::PathBuf {
+    let root = common::root();
+    common::write(
+        dir,
+        "parts.toml",
+        &format!(
+            "name = \"parts\"\nseed = 20261222\nrobots = [\"franka_panda\"]\nsegmenter = \"{segmenter}\"\n\
+             engine = \"mujoco\"\nsensor = \"analytic\"\nprompt_forms = [\"{{part}}\"]\nplacements = 1\n\
+             layout = \"{0}/scenes/tabletop.toml\"\nobjects_dir = \"{0}/scenes/objects\"\n\
+             robots_dir = \"{0}/robots\"\n{entries}\n{extra}\n",
+            root.display()
+        ),
+    )
+}
+
+const SPOUT: &str = "[[objects]]\nname = \"mug\"\npart = \"spout\"\nabsent = true\n";
+
+#[test]
+fn an_absent_part_the_object_has_is_refused_at_load() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = mug_scenario(
+        dir.path(),
+        "oracle",
+        "[[objects]]\nname = \"mug\"\npart = \"grip\"\nabsent = true\n",
+        "",
+    );
+    let e = Scenario::load(&path).err().unwrap().to_string();
+    // `grip` is a synonym of the mug's handle: not absent.
+    assert!(e.contains("objects[0].part") && e.contains("handle"), "{e}");
+    let present = mug_scenario(
+        dir.path(),
+        "oracle",
+        "[[objects]]\nname = \"mug\"\npart = \"spout\"\n",
+        "",
+    );
+    let e = Scenario::load(&present).err().unwrap().to_string();
+    assert!(e.contains("a part of mug"), "{e}");
+}
+
+#[test]
+fn the_oracle_masks_nothing_for_an_absent_part_and_the_robot_does_not_grasp() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = Scenario::load(&mug_scenario(dir.path(), "oracle", SPOUT, "")).unwrap();
+    let r = s.run_one(&s.specs[0]).unwrap();
+    assert!(r.absent_part);
+    assert_eq!((r.success, r.failure), (true, None), "{r:?}");
+    assert_eq!((r.mask_points, r.true_part_points, r.seg_iou), (0, 0, None));
+    assert!(r.grasp_pose.is_none(), "no grasp was tried");
+    let report = Report::new(&[r]);
+    assert_eq!(report.episodes, 0, "the headline leaves absent parts out");
+    let total = report.absent_parts.last().unwrap();
+    assert_eq!(
+        (total.episodes, total.refused, total.false_grasps),
+        (1, 1, 0)
+    );
+}
+
+/// The native model masks the mug's handle for "spout" (its p0 placement here) and the Franka grasps
+/// it: a false grasp, with the contacts named; the report's false-grasp rate counts it.
+#[test]
+fn a_grasp_for_an_absent_part_is_a_false_grasp() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = Scenario::load(&mug_scenario(dir.path(), "native", SPOUT, "")).unwrap();
+    let r = s.run_one(&s.specs[0]).unwrap();
+    assert_eq!(r.failure, Some(FailureReason::FalseGrasp), "{r:?}");
+    assert!(r.mask_points > 0 && r.grasp_pose.is_some());
+    let detail = r.failure_detail.clone().unwrap();
+    assert!(detail.contains("the mug has no spout"), "{detail}");
+    let report = Report::new(&[r]);
+    let total = report.absent_parts.last().unwrap();
+    assert_eq!((total.false_grasps, total.false_grasp_rate), (1, 1.0));
+    assert!(report.markdown().contains("## Absent parts"));
+}
+
+#[test]
+fn a_corruption_sweep_runs_an_absent_part_once_uncorrupted() {
+    let dir = tempfile::tempdir().unwrap();
+    let handle = "[[objects]]\nname = \"mug\"\npart = \"handle\"\n";
+    let path = mug_scenario(
+        dir.path(),
+        "oracle",
+        &format!("{handle}{SPOUT}"),
+        "[settings.corruption]\nbaseline = false\nerode = [0.005, 0.01]\n",
+    );
+    let s = Scenario::load(&path).unwrap();
+    let ids: Vec<&str> = s.specs.iter().map(|s| s.episode_id.as_str()).collect();
+    assert_eq!(
+        ids,
+        [
+            "mug-handle-franka_panda-part-p0-erode-0.005",
+            "mug-handle-franka_panda-part-p0-erode-0.01",
+            "mug-spout-franka_panda-part-p0"
+        ]
+    );
+}
