@@ -91,7 +91,7 @@ fn benches(c: &mut Criterion) {
     };
     let generator = AntipodalGenerator::new(gripper.clone(), s.settings.grasp.clone());
     g.bench_function("antipodal_mug_handle", |b| {
-        b.iter(|| generator.generate(&request))
+        b.iter(|| generator.generate(&request).unwrap())
     });
     // The dexterous generator on the UR5e + Shadow Hand's view of the same mug.
     let shadow =
@@ -107,7 +107,7 @@ fn benches(c: &mut Criterion) {
         DexterousGenerator::new(hand.as_ref().clone(), shadow.settings.dexterous.clone());
     g.sample_size(10);
     g.bench_function("dexterous_mug_handle", |b| {
-        b.iter(|| generator.generate(&request))
+        b.iter(|| generator.generate(&request).unwrap())
     });
     g.finish();
 }

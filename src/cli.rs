@@ -7,6 +7,7 @@ use std::path::PathBuf;
 use clap::{Parser, Subcommand};
 use partgrasp::output::recording::RecordMode;
 use partgrasp::run::manifest::EngineChoice;
+use partgrasp::stage::grasp::remote::GraspKind;
 use partgrasp::stage::physics::EngineKind;
 use partgrasp::stage::segment::corrupt::{self, CorruptionKind};
 use partgrasp::stage::segment::SegmenterKind;
@@ -101,6 +102,21 @@ pub enum Command {
         /// without a stored embedding can be served (without it they are answered 422).
         #[arg(long)]
         install_encoder: bool,
+    },
+    /// Serve the built-in grasp generators over partgrasp's grasp protocol (docs/grasp-protocol.md),
+    /// with the robots and generator settings of a scenario.
+    ServeGrasps {
+        /// Scenario whose robots and `[settings]` the generators take (e.g. scenarios/grasp20.toml).
+        scenario: PathBuf,
+        /// Address to listen on.
+        #[arg(long, default_value = "127.0.0.1:8766")]
+        listen: String,
+        /// Largest request body (MiB); a larger one is answered 413 unread.
+        #[arg(long, default_value_t = 16)]
+        max_body_mb: u64,
+        /// Generations at once (default: all cores).
+        #[arg(long)]
+        workers: Option<usize>,
     },
     /// The object library: list, show (PNG colored by part), generate from the category generators.
     Objects {
@@ -367,7 +383,7 @@ pub struct RunArgs {
     pub scenario: Option<PathBuf>,
     /// Continue an interrupted run in this directory: its manifest names the scenario (whose hash must
     /// still match) and the options it ran with; finished episodes are kept, the rest are run.
-    #[arg(long, conflicts_with_all = ["out", "only", "sensor", "segmenter", "corrupt", "captures", "engine", "record", "shard", "resume_if_exists"])]
+    #[arg(long, conflicts_with_all = ["out", "only", "sensor", "segmenter", "grasp", "corrupt", "captures", "engine", "record", "shard", "resume_if_exists"])]
     pub resume: Option<PathBuf>,
     /// Run only shard K of N (0-based): the episodes whose id hashes to K (an `--engine both` pair
     /// stays together). Without it, a Slurm array task takes its place in the array
@@ -398,6 +414,10 @@ pub struct RunArgs {
     /// `remote` (the HTTP server in the scenario's `[settings.remote_segmenter]`).
     #[arg(long, value_enum)]
     pub segmenter: Option<SegmenterKind>,
+    /// Grasp generator instead of the scenario's: `builtin` (the robot's own) or `remote` (a server
+    /// speaking the grasp protocol at the scenario's [settings.remote_grasp] url; docs/grasp-protocol.md).
+    #[arg(long, value_enum)]
+    pub grasp: Option<GraspKind>,
     /// Sweep corruptions of the oracle's mask instead of the scenario's [settings.corruption]:
     /// KIND=S1,S2,… (repeatable; erode, dilate, bleed and shift take metres, dropout and truncate a
     /// fraction, swap a probability). Every episode runs once per strength and once uncorrupted.

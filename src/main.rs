@@ -28,6 +28,23 @@ fn main() -> Result<()> {
         Command::Run(args) => run(*args),
         Command::Objects { command } => objects(command),
         Command::Segmenter { command } => segmenter(command),
+        Command::ServeGrasps {
+            scenario,
+            listen,
+            max_body_mb,
+            workers,
+        } => {
+            let defaults = tools::serve::ServeConfig::default();
+            let config = tools::serve::ServeConfig {
+                limits: partgrasp::stage::segment::remote::ServeLimits {
+                    max_body_bytes: max_body_mb.saturating_mul(1 << 20),
+                    ..defaults.limits
+                },
+                workers: workers.unwrap_or(defaults.workers),
+                ..defaults
+            };
+            Ok(tools::serve_grasps::serve(&scenario, &listen, &config)?)
+        }
         Command::ServeSegmenter {
             model,
             listen,
@@ -152,6 +169,7 @@ fn run(args: RunArgs) -> Result<()> {
                 only: args.only,
                 sensor: args.sensor,
                 segmenter: args.segmenter,
+                grasp: args.grasp,
                 corrupt: (!args.corrupt.is_empty())
                     .then(|| Box::new(CorruptionSweep::from_flags(&args.corrupt))),
                 engine: args.engine,

@@ -84,6 +84,7 @@ const CASES: &[Case] = &[
     case("settings", "sensor.active_stereo.dot_density = nan", SCN, "", "[settings.sensor.active_stereo]\ndot_density = nan\n", &["settings.sensor.active_stereo.dot_density"]),
     case("settings", "remote_segmenter.timeout_s = inf", SCN, "", "[settings.remote_segmenter]\ntimeout_s = inf\n", &["settings.remote_segmenter.timeout_s"]),
     case("settings", "remote_segmenter.retries = 10⁹", SCN, "", "[settings.remote_segmenter]\nretries = 1000000000\n", &["settings.remote_segmenter.retries"]),
+    case("settings", "remote_grasp.retries = -1", SCN, "", "[settings.remote_grasp]\nretries = -1\n", &["settings.remote_grasp.retries"]),
     case("settings", "corruption.shift[0] = nan", SCN, "", "[settings.corruption]\nshift = [nan]\n", &["settings.corruption.shift[0]"]),
     case("settings", "corruption.dropout[1] = 2", SCN, "", "[settings.corruption]\ndropout = [0.5, 2.0]\n", &["settings.corruption.dropout[1]"]),
     case("settings", "an unknown numeric key", SCN, "", "[settings.physics]\nwarp_factor = 9.0\n", &["warp_factor"]),

@@ -45,7 +45,7 @@ fn generate(
 ) -> Vec<partgrasp::stage::grasp::GraspCandidate> {
     let cloud = PointCloud { points };
     let mask = PartMask { mask };
-    generator().generate(&GraspRequest {
+    generator().propose(&GraspRequest {
         cloud: &cloud,
         mask: &mask,
         viewpoint: Point3::new(0.5, 0.0, TABLE + 0.5),
@@ -202,10 +202,10 @@ fn one_sided_pairs_grasp_a_knob_whose_far_side_is_unseen() {
         )
     };
     assert!(
-        make(false).generate(&request).is_empty(),
+        make(false).generate(&request).unwrap().is_empty(),
         "the two-sided sampler should find no pair on a half-seen knob"
     );
-    let grasps = make(true).generate(&request);
+    let grasps = make(true).generate(&request).unwrap();
     assert!(!grasps.is_empty());
     let best = &grasps[0];
     let closing = best.world_from_tcp.rotation * Vector3::y();

@@ -544,7 +544,9 @@ impl PartSeen {
         use partgrasp::stage::grasp::{DexterousGenerator, GraspGenerator};
         let mut settings = self.scenario.settings.dexterous.clone();
         edit(&mut settings);
-        DexterousGenerator::new(self.hand.clone(), settings).generate(&self.request())
+        DexterousGenerator::new(self.hand.clone(), settings)
+            .generate(&self.request())
+            .unwrap()
     }
 }
 
@@ -889,18 +891,21 @@ fn the_fallback_pass_tries_only_what_the_first_did_not() {
     let with_fallback = generator(vec![1.0, -1.0, 1.4, -1.4]);
     let without = generator(Vec::new());
     assert_eq!(
-        scores(with_fallback.generate(&request)),
-        scores(without.generate(&request)),
+        scores(with_fallback.generate(&request).unwrap()),
+        scores(without.generate(&request).unwrap()),
         "the first pass changed with the fallback's settings"
     );
     assert!(
-        !with_fallback.generate_fallback(&request).is_empty(),
+        !with_fallback
+            .generate_fallback(&request)
+            .unwrap()
+            .is_empty(),
         "the extra twists found no candidate, so this test checks nothing"
     );
     // The first pass's twists listed again as fallback twists are not tried twice.
     let repeated = generator(s.settings.dexterous.twists.clone());
-    assert!(repeated.generate_fallback(&request).is_empty());
-    assert!(without.generate_fallback(&request).is_empty());
+    assert!(repeated.generate_fallback(&request).unwrap().is_empty());
+    assert!(without.generate_fallback(&request).unwrap().is_empty());
 }
 
 /// shadow-quick's episode with `object` moved to grasp20's `placement` (`{part} of a {object}`):

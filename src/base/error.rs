@@ -63,6 +63,14 @@ pub enum Error {
         fault: RemoteFault,
         message: String,
     },
+    /// A remote grasp generator could not be reached or answered badly; `fault` says how. A run error:
+    /// the episode is never scored on it.
+    #[error("remote grasp generator {url}: {}: {message}", fault.as_str())]
+    RemoteGrasp {
+        url: String,
+        fault: RemoteFault,
+        message: String,
+    },
     /// The physics engine produced non-finite state or refused the scene.
     #[error("physics: {message}")]
     Physics { message: String },
@@ -109,7 +117,7 @@ pub enum Error {
     },
 }
 
-/// What went wrong talking to a remote segmenter.
+/// What went wrong talking to a remote segmenter or grasp generator.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 #[non_exhaustive]
@@ -128,6 +136,9 @@ pub enum RemoteFault {
     WrongPointCount,
     /// A score is NaN, infinite or outside [0, 1].
     InvalidScores,
+    /// A grasp is not finite, its rotation no unit quaternion, its width outside the gripper's, or its
+    /// hand's joint vectors or pre-shape not the robot's.
+    InvalidGrasp,
 }
 
 pub type Result<T, E = Error> = std::result::Result<T, E>;

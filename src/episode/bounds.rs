@@ -410,6 +410,18 @@ pub const SETTINGS_RULES: &[Rule] = &[
         Closed(0.0, 1.0),
         "a score threshold",
     ),
+    // remote grasp generator
+    rule(
+        "remote_grasp.timeout_s",
+        AboveTo(0.0, 3600.0),
+        "a timeout (s)",
+    ),
+    rule("remote_grasp.retries", Int(0, 100), "a retry count"),
+    rule(
+        "remote_grasp.backoff_s",
+        Closed(0.0, 600.0),
+        "a back-off (s)",
+    ),
     // oracle-mask corruption sweep (`stage::segment::corrupt`)
     rule("corruption.seed", Int(0, i64::MAX), "a seed"),
     rule(

@@ -18,11 +18,18 @@ use crate::base::error::{Error, Result};
 use crate::base::math::{min_jerk, rotation_from_zy, Iso};
 use crate::model::robot::{InverseKinematics, Robot};
 use crate::model::scene::{Layout, ObjectSpec, Scene};
+use crate::stage::grasp::remote::{
+    GraspKind, GripperDescription, RemoteGraspGenerator, RemoteGraspSettings,
+};
 use crate::stage::grasp::{
     AntipodalGenerator, AntipodalSettings, GraspCandidate, GraspGenerator, GraspRequest,
     GripperModel, View,
 };
 use crate::stage::grasp::{DexterousGenerator, DexterousSettings, HandModel};
+
+fn is_default_remote_grasp(s: &RemoteGraspSettings) -> bool {
+    *s == RemoteGraspSettings::default()
+}
 use crate::stage::physics::invariants::finger_squeeze;
 use crate::stage::physics::{
     EngineKind, InvariantBounds, PhysicsEngine, PhysicsInvariants, PhysicsSettings,
@@ -40,6 +47,7 @@ use crate::stage::sensor::{
     back_project, CloudSettings, SceneGeometry, SensorKind, SensorSettings,
 };
 use execute::{Executor, Fingers};
+pub use perceive::{grasp_generator, gripper_description};
 use perceive::{observe_and_grasp, Context};
 pub use record::EpisodeRecord;
 use record::{pose7, round6};
@@ -72,6 +80,14 @@ pub struct EpisodeSpec {
     /// The prompt names a part the object does not have (`absent = true`).
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub absent_part: bool,
+    /// The built-in grasp generator, or a server speaking the grasp protocol.
+    #[serde(skip_serializing_if = "is_builtin")]
+    pub grasp: GraspKind,
+}
+
+/// Serde's test for the default grasp generator (left out of specs and records).
+pub fn is_builtin(kind: &GraspKind) -> bool {
+    *kind == GraspKind::Builtin
 }
 
 /// All settings that shape an episode, with documented defaults.
@@ -91,6 +107,9 @@ pub struct EpisodeSettings {
     pub invariants: InvariantBounds,
     /// The HTTP segmenter's address and limits (`segmenter = "remote"`).
     pub remote_segmenter: crate::stage::segment::remote::RemoteSettings,
+    /// The grasp server's address and limits (`grasp = "remote"`).
+    #[serde(skip_serializing_if = "is_default_remote_grasp")]
+    pub remote_grasp: RemoteGraspSettings,
     /// The oracle-mask corruptions a run sweeps (`[settings.corruption]`); none by default.
     #[serde(skip_serializing_if = "CorruptionSweep::is_empty")]
     pub corruption: CorruptionSweep,

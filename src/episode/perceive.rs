@@ -530,7 +530,7 @@ fn propose_and_plan(
 ) -> StageResult<ChosenGrasp> {
     let rig = ex.rig;
     let t = Instant::now();
-    let generator = grasp_generator(rig, cx.settings);
+    let generator = episode_generator(rig, cx);
     let request = GraspRequest {
         view: Some(View {
             frame: &capture.frame,
@@ -544,7 +544,8 @@ fn propose_and_plan(
             cx.spec.seed,
         )
     };
-    let mut candidates = generator.generate(&request);
+    // A generator that cannot answer (a remote server down) is a run error, never a grasp failure.
+    let mut candidates = generator.generate(&request).map_err(Stop::Error)?;
     rec.grasp_ms = ms(t);
     let current = rig.robot.with_hand(&ex.arm_cmd, &ex.hand_cmd);
     let t = Instant::now();
@@ -554,7 +555,7 @@ fn propose_and_plan(
         // None of them could be planned, or there were none: the generator's fallback pass tries hand
         // poses the first did not (ranks go on after the first pass's).
         let t = Instant::now();
-        let fallback = generator.generate_fallback(&request);
+        let fallback = generator.generate_fallback(&request).map_err(Stop::Error)?;
         rec.grasp_ms += ms(t);
         if !fallback.is_empty() {
             let t = Instant::now();
@@ -607,8 +608,42 @@ fn propose_and_plan(
     })
 }
 
-/// The robot's grasp generator: antipodal for a parallel jaw, dexterous for a hand.
-fn grasp_generator(rig: &RobotRig, settings: &EpisodeSettings) -> Box<dyn GraspGenerator> {
+/// The episode's grasp generator: the robot's built-in one, or the grasp server's client.
+fn episode_generator(rig: &RobotRig, cx: &Context) -> Box<dyn GraspGenerator> {
+    match cx.spec.grasp {
+        GraspKind::Builtin => grasp_generator(rig, cx.settings),
+        GraspKind::Remote => Box::new(RemoteGraspGenerator::new(
+            &cx.settings.remote_grasp,
+            &rig.robot.name,
+            gripper_description(rig),
+        )),
+    }
+}
+
+/// The robot's gripper as the grasp protocol describes it.
+pub fn gripper_description(rig: &RobotRig) -> GripperDescription {
+    match &rig.hand {
+        HandGeometry::ParallelJaw(g) => GripperDescription::ParallelJaw {
+            max_width: g.max_width,
+        },
+        HandGeometry::Dexterous(h) => {
+            let model = &rig.robot.model;
+            let mut joint_names = vec![String::new(); model.dof_count];
+            for j in &model.joints {
+                if let Some(d) = j.dof {
+                    joint_names[d] = j.name.clone();
+                }
+            }
+            GripperDescription::Dexterous {
+                joint_names,
+                preshapes: h.hand.preshapes.iter().map(|p| p.name.clone()).collect(),
+            }
+        }
+    }
+}
+
+/// The robot's built-in grasp generator: antipodal for a parallel jaw, dexterous for a hand.
+pub fn grasp_generator(rig: &RobotRig, settings: &EpisodeSettings) -> Box<dyn GraspGenerator> {
     match &rig.hand {
         HandGeometry::ParallelJaw(g) => {
             Box::new(AntipodalGenerator::new(g.clone(), settings.grasp.clone()))

@@ -31,6 +31,9 @@ pub struct EpisodeRecord {
     /// The prompt named a part the object does not have: success is an empty mask and no grasp.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub absent_part: bool,
+    /// `remote` when the grasps came from a server speaking the grasp protocol (absent: built in).
+    #[serde(default, skip_serializing_if = "is_builtin")]
+    pub grasp: GraspKind,
     pub placement: usize,
     pub placement_seed: u64,
     pub seed: u64,
@@ -112,6 +115,7 @@ impl EpisodeRecord {
             corruption: spec.corruption,
             corruption_part: None,
             absent_part: spec.absent_part,
+            grasp: spec.grasp,
             placement: spec.placement,
             placement_seed: spec.placement_seed,
             seed: spec.seed,

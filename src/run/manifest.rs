@@ -13,6 +13,7 @@ use crate::output::recording::RecordMode;
 use crate::output::report::{ScenarioThresholds, UnavailableRobot};
 use crate::run::scenario::Scenario;
 use crate::run::shard::Shard;
+use crate::stage::grasp::remote::GraspKind;
 use crate::stage::physics::EngineKind;
 use crate::stage::segment::corrupt::CorruptionSweep;
 use crate::stage::segment::SegmenterKind;
@@ -40,6 +41,9 @@ pub struct RunOptions {
     pub segmenter: Option<SegmenterKind>,
     #[serde(default)]
     pub engine: Option<EngineChoice>,
+    /// `--grasp`: the grasp generator instead of the scenario's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub grasp: Option<GraspKind>,
     /// `--corrupt`: the oracle-mask corruptions swept instead of the scenario's.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub corrupt: Option<Box<CorruptionSweep>>,
@@ -71,6 +75,9 @@ impl RunOptions {
         }
         if let Some(segmenter) = self.segmenter {
             scenario.set_segmenter(segmenter)?;
+        }
+        if let Some(grasp) = self.grasp {
+            scenario.set_grasp(grasp)?;
         }
         if let Some(sweep) = &self.corrupt {
             scenario.set_corruption(sweep.as_ref().clone())?;

@@ -8,6 +8,7 @@ pub mod objects;
 pub mod objects_check;
 pub mod preview;
 pub mod serve;
+pub mod serve_grasps;
 pub mod triangulate;
 pub mod unipart;
 pub mod validate_physics;

@@ -64,9 +64,16 @@ impl Default for ServeConfig {
     }
 }
 
+/// One request's answer from a protocol: method, path and body in, `(status, JSON)` out.
+pub type Handler = dyn Fn(&str, &str, &mut dyn std::io::Read) -> (u16, String) + Send + Sync;
+
 struct State {
-    seg: Arc<NativeSegmenter>,
-    limits: ServeLimits,
+    handler: Arc<Handler>,
+    /// The route that reads a body and runs on a worker (`/v1/segment`, `/v1/grasps`).
+    route: &'static str,
+    /// The command, for messages (`serve-segmenter`).
+    name: &'static str,
+    max_body_bytes: u64,
     /// Requests holding a body (being read, waiting or segmented): `max_inflight`.
     slots: Arc<Semaphore>,
     /// Segmentations running: `workers`.
@@ -84,6 +91,34 @@ fn serve_err(message: String) -> Error {
 /// Serves `model` on `listen` (host:port; port 0 picks a free one, printed on stderr) until the process
 /// ends.
 pub fn serve(model: &Path, listen: &str, config: &ServeConfig) -> Result<()> {
+    check_config(config)?;
+    let seg = Arc::new(NativeSegmenter::load_installed_only(model)?);
+    prepare_encoder(&seg, config.install_encoder)?;
+    let limits = config.limits;
+    let handler: Arc<Handler> =
+        Arc::new(move |method, path, body| serve_one_limited(&seg, method, path, body, &limits));
+    let banner = format!("serving {}", model.display());
+    serve_with(
+        listen,
+        config,
+        Protocol {
+            name: "serve-segmenter",
+            route: "/v1/segment",
+            banner,
+        },
+        handler,
+    )
+}
+
+/// The command a server runs as and the route that does the work.
+pub struct Protocol {
+    pub name: &'static str,
+    pub route: &'static str,
+    /// Printed before the address (`serving models/unipart-small`).
+    pub banner: String,
+}
+
+fn check_config(config: &ServeConfig) -> Result<()> {
     if config.workers == 0
         || config.max_inflight == 0
         || config.max_connections == 0
@@ -94,8 +129,18 @@ pub fn serve(model: &Path, listen: &str, config: &ServeConfig) -> Result<()> {
                 .into(),
         ));
     }
-    let seg = NativeSegmenter::load_installed_only(model)?;
-    prepare_encoder(&seg, config.install_encoder)?;
+    Ok(())
+}
+
+/// Serves `handler` on `listen` (host:port; port 0 picks a free one, printed on stderr) until the
+/// process ends, with `config`'s bounds.
+pub fn serve_with(
+    listen: &str,
+    config: &ServeConfig,
+    protocol: Protocol,
+    handler: Arc<Handler>,
+) -> Result<()> {
+    check_config(config)?;
     let listener = std::net::TcpListener::bind(listen)
         .and_then(|l| l.set_nonblocking(true).map(|()| l))
         .map_err(|e| serve_err(format!("cannot listen on {listen}: {e}")))?;
@@ -103,8 +148,10 @@ pub fn serve(model: &Path, listen: &str, config: &ServeConfig) -> Result<()> {
         .local_addr()
         .map_err(|e| serve_err(format!("cannot read the bound address: {e}")))?;
     let state = Arc::new(State {
-        seg: Arc::new(seg),
-        limits: config.limits,
+        handler,
+        route: protocol.route,
+        name: protocol.name,
+        max_body_bytes: config.limits.max_body_bytes,
         slots: Arc::new(Semaphore::new(config.max_inflight)),
         workers: Arc::new(Semaphore::new(config.workers)),
         read_timeout: config.read_timeout,
@@ -116,7 +163,7 @@ pub fn serve(model: &Path, listen: &str, config: &ServeConfig) -> Result<()> {
         .enable_time()
         .build()
         .map_err(|e| serve_err(format!("cannot start the I/O runtime: {e}")))?;
-    eprintln!("serving {} on http://{addr}/v1/segment", model.display());
+    eprintln!("{} on http://{addr}{}", protocol.banner, protocol.route);
     runtime.block_on(accept_loop(listener, state, config.clone()))
 }
 
@@ -148,7 +195,7 @@ async fn accept_loop(
             Ok((stream, _)) => stream,
             Err(e) => {
                 // Out of file descriptors and the like: the listener itself is fine; wait a little.
-                eprintln!("serve-segmenter: accept failed: {e}");
+                eprintln!("{}: accept failed: {e}", state.name);
                 tokio::time::sleep(Duration::from_millis(50)).await;
                 continue;
             }
@@ -202,22 +249,17 @@ async fn handle(
 ) -> std::result::Result<Response<Full<Bytes>>, Infallible> {
     let method = req.method().as_str().to_owned();
     let path = req.uri().path().to_owned();
-    if (method.as_str(), path.as_str()) != ("POST", "/v1/segment") {
+    if (method.as_str(), path.as_str()) != ("POST", state.route) {
         // Health and unknown routes read no body and run no model: answered here, at once.
-        let (status, body) = serve_one_limited(
-            &state.seg,
-            &method,
-            &path,
-            &mut std::io::empty(),
-            &state.limits,
-        );
+        let (status, body) = (state.handler)(&method, &path, &mut std::io::empty());
         return Ok(answer(status, body));
     }
-    Ok(segment(req, &state).await)
+    Ok(work(req, &state).await)
 }
 
-async fn segment(req: Request<Incoming>, state: &State) -> Response<Full<Bytes>> {
-    let max = state.limits.max_body_bytes;
+async fn work(req: Request<Incoming>, state: &State) -> Response<Full<Bytes>> {
+    let max = state.max_body_bytes;
+    let name = state.name;
     let announced = req
         .headers()
         .get(CONTENT_LENGTH)
@@ -226,7 +268,7 @@ async fn segment(req: Request<Incoming>, state: &State) -> Response<Full<Bytes>>
     if announced.is_some_and(|n| n > max) {
         return error_closing(
             413,
-            format!("the body is over {max} bytes (serve-segmenter --max-body-mb)"),
+            format!("the body is over {max} bytes ({name} --max-body-mb)"),
         );
     }
     let Ok(slot) = Arc::clone(&state.slots).try_acquire_owned() else {
@@ -249,7 +291,7 @@ async fn segment(req: Request<Incoming>, state: &State) -> Response<Full<Bytes>>
             return error_closing(
                 408,
                 format!(
-                    "the body did not arrive within {} s (serve-segmenter --read-timeout-s)",
+                    "the body did not arrive within {} s ({name} --read-timeout-s)",
                     state.read_timeout.as_secs_f64()
                 ),
             )
@@ -257,7 +299,7 @@ async fn segment(req: Request<Incoming>, state: &State) -> Response<Full<Bytes>>
         Ok(Err(e)) if e.is::<http_body_util::LengthLimitError>() => {
             return error_closing(
                 413,
-                format!("the body is over {max} bytes (serve-segmenter --max-body-mb)"),
+                format!("the body is over {max} bytes ({name} --max-body-mb)"),
             )
         }
         Ok(Err(e)) => return error_closing(400, format!("cannot read the body: {e}")),
@@ -266,15 +308,15 @@ async fn segment(req: Request<Incoming>, state: &State) -> Response<Full<Bytes>>
     let Ok(worker) = Arc::clone(&state.workers).acquire_owned().await else {
         return error_closing(503, "the server is shutting down".into());
     };
-    let seg = Arc::clone(&state.seg);
-    let limits = state.limits;
+    let handler = Arc::clone(&state.handler);
+    let route = state.route;
     let run = tokio::task::spawn_blocking(move || {
         let _held = (slot, worker);
-        serve_one_limited(&seg, "POST", "/v1/segment", &mut &body[..], &limits)
+        handler("POST", route, &mut &body[..])
     })
     .await;
     match run {
         Ok((status, body)) => answer(status, body),
-        Err(e) => error(500, format!("the segmentation failed: {e}")),
+        Err(e) => error(500, format!("the request failed: {e}")),
     }
 }

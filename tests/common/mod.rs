@@ -135,10 +135,17 @@ pub fn glb(json: &[u8], bin: &[u8]) -> Vec<u8> {
 /// `partgrasp serve-segmenter --listen 127.0.0.1:0` with `extra` arguments and `env`: the child and the
 /// `host:port` it printed. Its stderr keeps being drained so it never blocks on a full pipe.
 pub fn serve_segmenter(extra: &[&str], env: &[(&str, &str)]) -> (std::process::Child, String) {
+    let mut args = vec!["serve-segmenter"];
+    args.extend_from_slice(extra);
+    serve(&args, env)
+}
+
+/// `partgrasp <args> --listen 127.0.0.1:0` (a serve command): the child and the `host:port` it printed.
+pub fn serve(args: &[&str], env: &[(&str, &str)]) -> (std::process::Child, String) {
     use std::io::BufRead;
     let mut cmd = partgrasp();
-    cmd.args(["serve-segmenter", "--listen", "127.0.0.1:0"])
-        .args(extra)
+    cmd.args(args)
+        .args(["--listen", "127.0.0.1:0"])
         .stderr(std::process::Stdio::piped());
     for (k, v) in env {
         cmd.env(k, v);

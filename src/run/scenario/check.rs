@@ -92,6 +92,12 @@ pub(super) fn check_file(path: &Path, file: &ScenarioFile) -> Result<()> {
     sweep
         .validate()
         .map_err(|(field, expected)| Error::invalid(path, format!("settings.{field}"), expected))?;
+    if file.grasp == crate::stage::grasp::remote::GraspKind::Remote {
+        file.settings
+            .remote_grasp
+            .validate()
+            .map_err(|(f, e)| Error::invalid(path, format!("settings.remote_grasp.{f}"), e))?;
+    }
     crate::run::sweep::check_segmenter(path, "settings.corruption", sweep, file.segmenter)?;
     Ok(())
 }

@@ -23,6 +23,7 @@ use crate::model::robot::Robot;
 use crate::model::scene::{Layout, ObjectSpec, Scene};
 use crate::output::recording::{RecordMode, RecordTarget, RecordingContext};
 pub use crate::output::report::{ScenarioThresholds, UnavailableRobot};
+use crate::stage::grasp::remote::GraspKind;
 use crate::stage::physics::EngineKind;
 use crate::stage::segment::corrupt::CorruptionSweep;
 use crate::stage::segment::{resolve_part, PromptForm, SegmenterKind};
@@ -79,6 +80,9 @@ struct ScenarioFile {
     segmenter: SegmenterKind,
     #[serde(default)]
     engine: EngineKind,
+    /// `builtin` (default) or `remote`: a server speaking the grasp protocol (`[settings.remote_grasp]`).
+    #[serde(default)]
+    grasp: GraspKind,
     #[serde(default)]
     sensor: SensorKind,
     #[serde(default = "default_forms")]
@@ -306,6 +310,7 @@ fn expand(
                         plan_from: None,
                         corruption: None,
                         absent_part: entry.absent,
+                        grasp: file.grasp,
                     });
                 }
             }
@@ -486,6 +491,19 @@ impl Scenario {
         }
         self.specs = super::sweep::expand(super::sweep::base_of(&self.specs), &sweep);
         self.settings.corruption = sweep;
+        Ok(())
+    }
+
+    /// Takes every episode's grasps from `grasp` instead of the file's (`--grasp`).
+    pub fn set_grasp(&mut self, grasp: GraspKind) -> Result<()> {
+        if grasp == GraspKind::Remote {
+            self.settings.remote_grasp.validate().map_err(|(f, e)| {
+                Error::invalid(&self.path, format!("settings.remote_grasp.{f}"), e)
+            })?;
+        }
+        for spec in &mut self.specs {
+            spec.grasp = grasp;
+        }
         Ok(())
     }
 

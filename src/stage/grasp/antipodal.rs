@@ -244,7 +244,14 @@ impl GraspGenerator for AntipodalGenerator {
         "antipodal"
     }
 
-    fn generate(&self, req: &GraspRequest) -> Vec<GraspCandidate> {
+    fn generate(&self, req: &GraspRequest) -> crate::base::error::Result<Vec<GraspCandidate>> {
+        Ok(self.propose(req))
+    }
+}
+
+impl AntipodalGenerator {
+    /// The ranked, distinct candidates on the mask (the built-in generator never fails).
+    pub fn propose(&self, req: &GraspRequest) -> Vec<GraspCandidate> {
         let s = &self.settings;
         let points = &req.cloud.points;
         if points.is_empty() {

@@ -738,12 +738,15 @@ impl GraspGenerator for DexterousGenerator {
         "dexterous"
     }
 
-    fn generate(&self, request: &GraspRequest) -> Vec<GraspCandidate> {
-        self.generate_pass(request, Pass::First)
+    fn generate(&self, request: &GraspRequest) -> crate::base::error::Result<Vec<GraspCandidate>> {
+        Ok(self.generate_pass(request, Pass::First))
     }
 
-    fn generate_fallback(&self, request: &GraspRequest) -> Vec<GraspCandidate> {
-        self.generate_pass(request, Pass::Fallback)
+    fn generate_fallback(
+        &self,
+        request: &GraspRequest,
+    ) -> crate::base::error::Result<Vec<GraspCandidate>> {
+        Ok(self.generate_pass(request, Pass::Fallback))
     }
 }
 

@@ -3,6 +3,7 @@
 
 mod antipodal;
 mod dexterous;
+pub mod remote;
 
 use nalgebra::{Point3, Vector3};
 
@@ -10,6 +11,7 @@ pub use crate::base::neighbors::{estimate_normals, VoxelGrid};
 pub use antipodal::{AntipodalGenerator, AntipodalSettings};
 pub use dexterous::{DexterousGenerator, DexterousSettings, HandModel};
 
+use crate::base::error::Result;
 use crate::base::math::Iso;
 pub use crate::model::grasp::{GraspCandidate, HandGrasp};
 use crate::model::observation::{PartMask, PointCloud};
@@ -76,14 +78,16 @@ impl View<'_> {
     }
 }
 
+/// A grasp generator: ranked candidates on the masked part. Fallible because a generator may be a
+/// remote server ([`remote`]); the built-in ones always answer.
 pub trait GraspGenerator: Send + Sync {
     fn name(&self) -> &str;
-    fn generate(&self, request: &GraspRequest) -> Vec<GraspCandidate>;
+    fn generate(&self, request: &GraspRequest) -> Result<Vec<GraspCandidate>>;
     /// More candidates for the same request, from hand poses [`Self::generate`] did not try: the
     /// episode asks for them only when none of the first ones could be planned (all out of reach or
     /// through the table) or there were none. Empty by default.
-    fn generate_fallback(&self, _request: &GraspRequest) -> Vec<GraspCandidate> {
-        Vec::new()
+    fn generate_fallback(&self, _request: &GraspRequest) -> Result<Vec<GraspCandidate>> {
+        Ok(Vec::new())
     }
 }
 

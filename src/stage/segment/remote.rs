@@ -8,13 +8,12 @@
 //! and classifies what went wrong ([`RemoteFault`]) so a broken server is a `segmenter_fault`, not a
 //! grasp failure.
 
-use std::time::Duration;
-
 use serde::{Deserialize, Serialize};
 
 use super::{PartMask, PartSegmenter, Prompt};
 pub use crate::base::error::RemoteFault;
 use crate::base::error::{Error, Result};
+use crate::base::http::JsonClient;
 use crate::model::observation::PointCloud;
 
 /// `[settings.remote_segmenter]` of a scenario (used when `segmenter = "remote"`).
@@ -60,28 +59,6 @@ impl RemoteSettings {
             return Err(("threshold", "a number in [0, 1)".into()));
         }
         Ok(())
-    }
-}
-
-impl RemoteFault {
-    pub fn as_str(&self) -> &'static str {
-        match self {
-            RemoteFault::ConnectionRefused => "connection_refused",
-            RemoteFault::Timeout => "timeout",
-            RemoteFault::Transport => "transport",
-            RemoteFault::HttpStatus => "http_status",
-            RemoteFault::MalformedResponse => "malformed_response",
-            RemoteFault::WrongPointCount => "wrong_point_count",
-            RemoteFault::InvalidScores => "invalid_scores",
-        }
-    }
-    /// Worth another attempt: the server may come up, catch up or recover.
-    fn transient(&self, status: Option<u16>) -> bool {
-        match self {
-            RemoteFault::ConnectionRefused | RemoteFault::Timeout | RemoteFault::Transport => true,
-            RemoteFault::HttpStatus => status.is_some_and(|s| s >= 500),
-            _ => false,
-        }
     }
 }
 
@@ -138,87 +115,25 @@ pub fn parse_answer(
     Ok(parsed.scores)
 }
 
-/// The largest answer the client reads: 100 000 points × one prompt is ~2 MB of JSON; a server sending
-/// more is broken, and reading it whole would let it take the client's memory.
-const MAX_ANSWER_BYTES: u64 = 64 << 20;
-
 /// The HTTP client backend.
 pub struct RemoteSegmenter {
     settings: RemoteSettings,
-    agent: ureq::Agent,
+    client: JsonClient,
 }
 
 impl RemoteSegmenter {
     pub fn new(settings: RemoteSettings) -> Self {
-        let agent = ureq::Agent::config_builder()
-            .timeout_global(Some(Duration::from_secs_f64(settings.timeout_s)))
-            .http_status_as_error(false)
-            .build()
-            .into();
-        RemoteSegmenter { settings, agent }
+        let client = JsonClient::new(
+            &settings.url,
+            settings.timeout_s,
+            settings.retries,
+            settings.backoff_s,
+        );
+        RemoteSegmenter { settings, client }
     }
 
     pub fn settings(&self) -> &RemoteSettings {
         &self.settings
-    }
-
-    fn fault(&self, kind: RemoteFault, message: impl Into<String>) -> Error {
-        Error::RemoteSegmenter {
-            url: self.settings.url.clone(),
-            fault: kind,
-            message: message.into(),
-        }
-    }
-
-    /// One attempt: scores per prompt, or the fault and (for HTTP errors) the status.
-    fn attempt(
-        &self,
-        body: &[u8],
-        n: usize,
-        prompts: usize,
-    ) -> std::result::Result<Vec<Vec<f64>>, (RemoteFault, Option<u16>, String)> {
-        let url = format!("{}/v1/segment", self.settings.url.trim_end_matches('/'));
-        let mut resp = self
-            .agent
-            .post(&url)
-            .header("content-type", "application/json")
-            .send(body)
-            .map_err(|e| {
-                let kind = match &e {
-                    ureq::Error::Timeout(_) => RemoteFault::Timeout,
-                    ureq::Error::Io(io) if io.kind() == std::io::ErrorKind::ConnectionRefused => {
-                        RemoteFault::ConnectionRefused
-                    }
-                    ureq::Error::Io(io) if io.kind() == std::io::ErrorKind::TimedOut => {
-                        RemoteFault::Timeout
-                    }
-                    _ => RemoteFault::Transport,
-                };
-                (kind, None, e.to_string())
-            })?;
-        let status = resp.status().as_u16();
-        let text = resp
-            .body_mut()
-            .with_config()
-            .limit(MAX_ANSWER_BYTES)
-            .read_to_string()
-            .map_err(|e| match e {
-                ureq::Error::Timeout(_) => (RemoteFault::Timeout, None, e.to_string()),
-                _ => (
-                    RemoteFault::Transport,
-                    None,
-                    format!("reading the body: {e}"),
-                ),
-            })?;
-        if !(200..300).contains(&status) {
-            let short: String = text.chars().take(300).collect();
-            return Err((
-                RemoteFault::HttpStatus,
-                Some(status),
-                format!("HTTP {status}: {short}"),
-            ));
-        }
-        parse_answer(&text, n, prompts).map_err(|(fault, message)| (fault, None, message))
     }
 
     /// Scores in [0, 1] per point for each prompt, retrying transient faults.
@@ -231,24 +146,18 @@ impl RemoteSegmenter {
                 .collect(),
             prompts,
         };
-        let body = serde_json::to_vec(&req).map_err(|e| {
-            self.fault(RemoteFault::Transport, format!("encoding the request: {e}"))
-        })?;
-        let mut wait = self.settings.backoff_s;
-        let mut tries = 0;
-        loop {
-            tries += 1;
-            match self.attempt(&body, cloud.len(), prompts.len()) {
-                Ok(s) => return Ok(s),
-                Err((kind, status, msg)) => {
-                    if tries > self.settings.retries as usize || !kind.transient(status) {
-                        return Err(self.fault(kind, format!("{msg} (after {tries} attempt(s))")));
-                    }
-                }
-            }
-            std::thread::sleep(Duration::from_secs_f64(wait));
-            wait *= 2.0;
-        }
+        let fault = |kind: RemoteFault, message: String| Error::RemoteSegmenter {
+            url: self.settings.url.clone(),
+            fault: kind,
+            message,
+        };
+        let body = serde_json::to_vec(&req)
+            .map_err(|e| fault(RemoteFault::Transport, format!("encoding the request: {e}")))?;
+        self.client
+            .post("/v1/segment", &body, |text| {
+                parse_answer(text, cloud.len(), prompts.len())
+            })
+            .map_err(|(kind, message)| fault(kind, message))
     }
 }
 
