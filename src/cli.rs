@@ -175,6 +175,11 @@ pub enum Command {
         /// run's episodes (default: the scenario's [thresholds] max_fault_rate, else 0.02).
         #[arg(long, value_parser = fraction)]
         max_fault_rate: Option<f64>,
+        /// The dimension the change is in (engine, sensor, segmenter, grasp, prompt-form): the
+        /// comparison is not valid if another one differs between the runs too. Without it, the
+        /// summary still says what changed and what was held equal.
+        #[arg(long, value_enum)]
+        across: Option<partgrasp::output::report::conditions::Dimension>,
         /// Write JUnit XML here (one test case per object × robot).
         #[arg(long)]
         junit: Option<PathBuf>,

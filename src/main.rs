@@ -88,6 +88,7 @@ fn main() -> Result<()> {
             max_drop,
             min_success,
             max_fault_rate,
+            across,
             junit,
             markdown,
             json,
@@ -100,6 +101,7 @@ fn main() -> Result<()> {
                 min_success,
                 max_fault_rate,
             },
+            across,
             junit.as_deref(),
             markdown.as_deref(),
             json,
@@ -297,13 +299,15 @@ fn compare_runs(
     baseline: &Path,
     candidate: &Path,
     thresholds: compare::Thresholds,
+    across: Option<partgrasp::output::report::conditions::Dimension>,
     junit: Option<&Path>,
     markdown: Option<&Path>,
     json: bool,
 ) -> Result<()> {
     let base = load_report(baseline)?;
     let cand = load_report(candidate)?;
-    let comparison = compare::compare(&base, &cand, thresholds.or_scenario(&cand.thresholds));
+    let thresholds = thresholds.or_scenario(&cand.thresholds);
+    let comparison = compare::compare_across(&base, &cand, thresholds, across);
     let summary = comparison.markdown();
     if let Some(path) = junit {
         let xml = comparison.junit(&format!("partgrasp.{}", cand.scenario));

@@ -667,4 +667,34 @@ fn compare_of_a_rapier_run_against_a_mujoco_run_compares_every_row() {
         .unwrap()
         .iter()
         .all(|o| o["robot"] == "franka_panda" && o["baseline"][1].as_u64() <= Some(1)));
+    // The summary says what changed and what was held equal; declared across engine, it is valid.
+    let compare = |extra: &[&str]| {
+        partgrasp()
+            .arg("compare")
+            .arg(&rapier)
+            .arg(&mujoco)
+            .args(["--max-fault-rate", "1"])
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let out = compare(&["--across", "engine"]);
+    let md = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        md.contains(
+            "Changed (declared: across engine): engine rapier → mujoco. Held equal: sensor analytic, \
+             segmenter oracle, grasp builtin, prompt form part_of_object."
+        ),
+        "{md}"
+    );
+    assert!(!md.contains("not valid"), "{md}");
+    // Declared across the sensor, the same two runs confound it with the engine: not valid, exit 1.
+    let out = compare(&["--across", "sensor"]);
+    assert!(!out.status.success());
+    let md = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        md.contains("a comparison across sensor changed engine rapier → mujoco too")
+            && md.contains("a comparison across sensor holds it equal"),
+        "{md}"
+    );
 }

@@ -16,6 +16,7 @@ use std::fmt::Write;
 
 use serde::Serialize;
 
+use super::conditions::{dimensions, Dimension, DimensionChange};
 use super::{ObjectSummary, Report};
 
 /// When a change counts as a regression.
@@ -85,9 +86,42 @@ pub struct Comparison {
     /// same one, so rows are matched by object × robot (a rapier run against a MuJoCo run).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub engines: Option<(String, String)>,
+    /// The dimension the user said the change is in (`--across`), if they said.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub across: Option<Dimension>,
+    /// Each dimension of the two runs, held equal or changed (empty when a report predates them).
+    pub dimensions: Vec<DimensionChange>,
 }
 
 impl Comparison {
+    /// "Changed: engine rapier → mujoco. Held equal: sensor analytic, …" (None when unknown).
+    pub fn conditions_line(&self) -> Option<String> {
+        if self.dimensions.is_empty() {
+            return None;
+        }
+        let list = |changed: bool| {
+            let v: Vec<String> = self
+                .dimensions
+                .iter()
+                .filter(|d| d.changed() == changed)
+                .map(DimensionChange::describe)
+                .collect();
+            if v.is_empty() {
+                "nothing".to_string()
+            } else {
+                v.join(", ")
+            }
+        };
+        let declared = self.across.map_or(String::new(), |a| {
+            format!(" (declared: across {})", a.name())
+        });
+        Some(format!(
+            "Changed{declared}: {}. Held equal: {}.",
+            list(true),
+            list(false)
+        ))
+    }
+
     pub fn is_valid(&self) -> bool {
         self.invalid.is_empty()
     }
@@ -218,13 +252,51 @@ fn cross_engine(
 
 /// Compares two reports.
 pub fn compare(baseline: &Report, candidate: &Report, thresholds: Thresholds) -> Comparison {
+    compare_across(baseline, candidate, thresholds, None)
+}
+
+/// Why a comparison said to be across `across` is not one: another dimension changed too (or the
+/// declared one did not), which would confound the change with another.
+fn confounded(across: Dimension, dims: &[DimensionChange]) -> Vec<String> {
+    let mut out: Vec<String> = dims
+        .iter()
+        .filter(|d| d.changed() && d.dimension != across)
+        .map(|d| {
+            format!(
+                "a comparison across {} changed {} too",
+                across.name(),
+                d.describe()
+            )
+        })
+        .collect();
+    if dims.iter().any(|d| d.dimension == across && !d.changed()) {
+        out.push(format!(
+            "a comparison across {} holds it equal",
+            across.name()
+        ));
+    }
+    out
+}
+
+/// Compares two reports whose runs the user says differ in `across` (`--across`): the comparison is
+/// not valid when another dimension differs too.
+pub fn compare_across(
+    baseline: &Report,
+    candidate: &Report,
+    thresholds: Thresholds,
+    across: Option<Dimension>,
+) -> Comparison {
     let max_faults = thresholds
         .max_fault_rate
         .unwrap_or(super::DEFAULT_MAX_FAULT_RATE);
-    let invalid: Vec<String> = [("baseline", baseline), ("candidate", candidate)]
+    let mut invalid: Vec<String> = [("baseline", baseline), ("candidate", candidate)]
         .into_iter()
         .filter_map(|(which, r)| fault_excess(which, r, max_faults))
         .collect();
+    let dims = dimensions(&baseline.conditions, &candidate.conditions);
+    if let Some(a) = across {
+        invalid.extend(confounded(a, &dims));
+    }
     let engines = cross_engine(baseline, candidate);
     let key = |o: &ObjectSummary| {
         let engine = engines.is_none().then_some(o.engine);
@@ -303,6 +375,8 @@ pub fn compare(baseline: &Report, candidate: &Report, thresholds: Thresholds) ->
         unmatched,
         invalid,
         engines: engines.map(|(b, c)| (b.to_string(), c.to_string())),
+        across,
+        dimensions: dims,
     }
 }
 
@@ -311,7 +385,7 @@ impl Comparison {
     pub fn markdown(&self) -> String {
         let mut s = String::new();
         let verdict = match (self.is_valid(), self.regressions()) {
-            (false, _) => "**not valid** (too many faults; no regression judged)".to_string(),
+            (false, _) => "**not valid** (no regression judged)".to_string(),
             (true, 0) => "no regression".to_string(),
             (true, n) => format!("**{n} regression(s)**"),
         };
@@ -324,6 +398,9 @@ impl Comparison {
                 s,
                 "Across engines: baseline on {b}, candidate on {c}; rows are matched by object × robot.\n"
             );
+        }
+        if let Some(line) = self.conditions_line() {
+            let _ = writeln!(s, "{line}\n");
         }
         let judged = if self.is_valid() { "ok" } else { "not judged" };
         let _ = writeln!(
@@ -382,7 +459,7 @@ impl Comparison {
         };
         let _ = writeln!(
             s,
-            "    <testcase classname=\"{}\" name=\"run validity (faults)\" time=\"0\">{validity}</testcase>",
+            "    <testcase classname=\"{}\" name=\"run validity\" time=\"0\">{validity}</testcase>",
             esc(suite)
         );
         for c in cases {
@@ -401,7 +478,7 @@ impl Comparison {
                 None if !self.is_valid() => {
                     let _ = writeln!(
                         s,
-                        "    <testcase classname=\"{}\" name=\"{name}\" time=\"0\"><skipped message=\"not valid: too many faults\"/><system-out>{}</system-out></testcase>",
+                        "    <testcase classname=\"{}\" name=\"{name}\" time=\"0\"><skipped message=\"not valid\"/><system-out>{}</system-out></testcase>",
                         esc(suite),
                         esc(&detail)
                     );

@@ -15,6 +15,7 @@ use crate::stage::physics::EngineKind;
 pub mod absent;
 pub mod agreement;
 pub mod compare;
+pub mod conditions;
 pub mod corruption;
 pub mod html;
 pub mod timings;
@@ -401,6 +402,10 @@ pub struct Report {
     /// and per robot; the numbers above leave them out.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub absent_parts: Vec<absent::AbsentRow>,
+    /// The engines, depth models, segmenters, grasp generators and prompt forms of the run's episodes
+    /// (what `compare` holds equal or names as changed).
+    #[serde(default)]
+    pub conditions: conditions::Conditions,
 }
 
 impl Report {
@@ -462,6 +467,7 @@ impl Report {
             missing_episodes: Vec::new(),
             corruption: curve,
             absent_parts,
+            conditions: conditions::Conditions::of(all),
         }
     }
 
