@@ -107,3 +107,29 @@ fn a_corruption_sweep_runs_an_absent_part_once_uncorrupted() {
         ]
     );
 }
+
+/// Regression (issue 40): the Shadow Hand's tripod on grasp20-parts' bottle body flung the bottle,
+/// which rolled off the table's edge (|y| 0.60–0.63 m past the 0.6 m half-width) and fell with no floor
+/// below: scored `sim_fault`, "sank 19560.2 mm into the table". Falling past the edge is physics
+/// behaving; only a sink while over the table is a fault.
+#[test]
+fn an_object_flung_off_the_table_is_a_slip_not_a_sim_fault() {
+    let path = common::root().join("scenarios/grasp20-parts.toml");
+    let mut s = Scenario::load_without_models(&path).unwrap();
+    s.set_segmenter(partgrasp::stage::segment::SegmenterKind::Oracle)
+        .unwrap();
+    let spec = s
+        .specs
+        .iter()
+        .find(|s| s.episode_id == "bottle-body-ur5e_shadow-part-p0")
+        .unwrap();
+    let r = s.run_one(spec).unwrap();
+    assert_eq!(r.failure, Some(FailureReason::Slipped), "{r:?}");
+    let detail = r.failure_detail.unwrap();
+    assert!(detail.contains("fell off the table"), "{detail}");
+    assert!(
+        r.invariants.max_table_sink_m < Some(0.01),
+        "{:?}",
+        r.invariants
+    );
+}

@@ -24,7 +24,9 @@ pub(super) struct Executor<'a> {
     /// The object and the table's top, to watch the object's lowest point against it.
     pub(super) object: &'a ObjectSpec,
     pub(super) table_height: f64,
-    /// Deepest the object's lowest point went below the table's top (m).
+    /// The table top's extent in x and y: (min, max) corners (m).
+    pub(super) table_xy: ([f64; 2], [f64; 2]),
+    /// Deepest the object's lowest point went below the table's top while over it (m).
     pub(super) max_table_sink: f64,
     pub(super) steps: usize,
     /// Filled only when the episode is recorded.
@@ -68,7 +70,12 @@ impl Executor<'_> {
             }
         }
         if self.steps.is_multiple_of(10) {
-            self.max_table_sink = self.max_table_sink.max(-self.object_clearance());
+            // Below the top and over it is through the table; past its edge the object is falling to
+            // the floor the scene does not model (knocked or flung off: a grasp failure, not physics
+            // misbehaving).
+            if self.over_table() {
+                self.max_table_sink = self.max_table_sink.max(-self.object_clearance());
+            }
             for c in self.engine.robot_object_contacts() {
                 if c.depth > self.max_penetration {
                     self.max_penetration = c.depth;
@@ -341,6 +348,13 @@ impl Executor<'_> {
         let world_from_object = self.engine.object_pose();
         world_from_object.translation.z + self.object.lowest_z(&world_from_object.rotation)
             - self.table_height
+    }
+
+    /// Whether the object's origin lies over the table top.
+    fn over_table(&self) -> bool {
+        let p = self.engine.object_pose().translation.vector;
+        let (lo, hi) = self.table_xy;
+        (lo[0]..=hi[0]).contains(&p.x) && (lo[1]..=hi[1]).contains(&p.y)
     }
 
     pub(super) fn world_from_tcp(&self) -> Iso {

@@ -402,6 +402,7 @@ impl Episode<'_> {
             max_hold_relative_speed: None,
             object,
             table_height: layout.table.top_height,
+            table_xy: layout.table.extent_xy(),
             max_table_sink: 0.0,
             steps: 0,
             trace: trace.take(),

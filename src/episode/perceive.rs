@@ -232,6 +232,10 @@ fn hold(
     Ok((slip, contacts))
 }
 
+/// An object whose lowest point ends this far below the table top (m) while no sink was measured over
+/// the table has gone over its edge: the table slab is 4 cm thick.
+const OFF_THE_TABLE: f64 = 0.05;
+
 /// The verdict of what the hold measured, into the record.
 fn judge_episode(rig: &RobotRig, cx: &Context, trace: &ExecutionTrace, rec: &mut EpisodeRecord) {
     let robot = &rig.robot;
@@ -275,6 +279,11 @@ fn judge_episode(rig: &RobotRig, cx: &Context, trace: &ExecutionTrace, rec: &mut
             FailureReason::Collision => {
                 format!("approach pushed the object {:.1} mm", trace.approach_push * 1e3)
             }
+            // Far below the top without the sink invariant firing: it went over the edge.
+            _ if trace.clearance_end < -OFF_THE_TABLE => format!(
+                "the object fell off the table (its lowest point ends {:.2} m below the top)",
+                -trace.clearance_end
+            ),
             _ => format!(
                 "grasped point rose {:.1} mm, object {:.1} mm clear of the table, slipped {:.1} mm in hand",
                 trace.rise_end * 1e3,

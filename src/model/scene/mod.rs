@@ -39,6 +39,15 @@ pub struct TableSpec {
     pub albedo: f64,
 }
 
+impl TableSpec {
+    /// The top's (min, max) corners in x and y (m).
+    pub fn extent_xy(&self) -> ([f64; 2], [f64; 2]) {
+        let [cx, cy] = self.center_xy;
+        let (hx, hy) = (self.size[0] / 2.0, self.size[1] / 2.0);
+        ([cx - hx, cy - hy], [cx + hx, cy + hy])
+    }
+}
+
 /// Light laminate (assumed; the D415 reads such tops well).
 fn default_table_albedo() -> f64 {
     0.5
