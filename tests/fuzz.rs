@@ -383,6 +383,33 @@ fn a_glb_with_float_indices_is_refused_not_a_panic() {
     assert!(partgrasp::model::scene::mesh::parse_mesh(&good, &dir().join("good.glb")).is_ok());
 }
 
+/// Found by `glb_bytes` in a fresh-clone .ci/run: a GLB header whose length field is under 12 made the
+/// gltf crate's `from_slice` underflow (`header.length - 12`, binary.rs:252) and the run panicked.
+#[test]
+fn a_glb_whose_header_length_is_under_twelve_is_refused_not_a_panic() {
+    let mut bad = glb();
+    bad[8..12].copy_from_slice(&3u32.to_le_bytes());
+    let e = partgrasp::model::scene::mesh::parse_mesh(&bad, &dir().join("short.glb")).unwrap_err();
+    assert!(e.to_string().contains("length of 3 bytes"), "{e}");
+    let e = partgrasp::model::scene::mesh::parse_mesh(b"glTF\x02\0\0\0", &dir().join("cut.glb"))
+        .unwrap_err();
+    assert!(e.to_string().contains("12 bytes"), "{e}");
+}
+
+/// Found by `glb_bytes` in a fresh-clone .ci/run: a POSITION accessor of count 0 underflowed `count - 1`
+/// inside the gltf crate's reader (accessor/util.rs:384).
+#[test]
+fn a_glb_with_an_empty_position_accessor_is_refused_not_a_panic() {
+    let good = glb();
+    let text = String::from_utf8_lossy(&good).into_owned();
+    // Same length, so the chunk sizes stay right: the POSITION accessor's `"count":4` → `"count":0`.
+    let at = text.find("\"count\":4").unwrap() + "\"count\":".len();
+    let mut bad = good.clone();
+    bad[at] = b'0';
+    let e = partgrasp::model::scene::mesh::parse_mesh(&bad, &dir().join("empty.glb")).unwrap_err();
+    assert!(e.to_string().contains("holds no elements"), "{e}");
+}
+
 /// Found by `glb_bytes`: the POSITION accessor index became a string, leaving `accessors` empty as the
 /// validator saw it; gltf-json 1.4.1 indexed `accessors[0]` and the run panicked.
 #[test]

@@ -324,12 +324,33 @@ fn read_obj(bytes: &[u8]) -> std::result::Result<BTreeMap<String, Group>, String
     Ok(groups)
 }
 
+/// A GLB's 12-byte header must announce a length that covers itself and no more than the file: the
+/// `gltf` crate subtracts 12 from it unchecked (a length under 12 underflowed; found by tests/fuzz.rs,
+/// `a_glb_whose_header_length_is_under_twelve_is_refused_not_a_panic`).
+fn check_glb_header(bytes: &[u8]) -> std::result::Result<(), String> {
+    let Some(length) = bytes.get(8..12) else {
+        return Err(format!(
+            "a GLB header is 12 bytes; the file has {}",
+            bytes.len()
+        ));
+    };
+    let length = u32::from_le_bytes([length[0], length[1], length[2], length[3]]) as usize;
+    if !(12..=bytes.len()).contains(&length) {
+        return Err(format!(
+            "the GLB header gives a length of {length} bytes; the file has {}",
+            bytes.len()
+        ));
+    }
+    Ok(())
+}
+
 /// The glTF document of a `.gltf` or `.glb`, validated. `gltf-json` 1.4.1's validation indexes a
 /// primitive's POSITION accessor before checking that it exists (an empty `accessors` array panicked:
 /// `a_glb_whose_position_accessor_is_missing_is_refused_not_a_panic`), so those references are checked
 /// first; a panic left in the library is still caught and reported as an error for the file.
 fn gltf_document(bytes: &[u8]) -> std::result::Result<gltf::Gltf, String> {
     let json: Vec<u8> = if bytes.starts_with(b"glTF") {
+        check_glb_header(bytes)?;
         gltf::Glb::from_slice(bytes)
             .map_err(|e| format!("not a valid GLB: {e}"))?
             .json
