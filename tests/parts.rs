@@ -133,3 +133,42 @@ fn an_object_flung_off_the_table_is_a_slip_not_a_sim_fault() {
         r.invariants
     );
 }
+
+/// An `--engine both` run asking one object for two parts keeps them apart in the agreement table too
+/// (it keyed object × robot and merged a kettle's lid and spout into one row).
+#[test]
+fn the_engine_agreement_keeps_an_objects_two_parts_apart() {
+    let dir = tempfile::tempdir().unwrap();
+    let entries = "[[objects]]\nname = \"kettle\"\npart = \"lid\"\n[[objects]]\nname = \"kettle\"\npart = \"spout\"\n";
+    let path = mug_scenario(dir.path(), "oracle", entries, "");
+    let out = dir.path().join("run");
+    let status = common::partgrasp()
+        .arg("run")
+        .arg(&path)
+        .args([
+            "--engine",
+            "both",
+            "--quiet",
+            "--thumbnails",
+            "none",
+            "--out",
+        ])
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let report = Report::load(&out.join("report.json")).unwrap();
+    let agreement = report.agreement.expect("a both-engine run agrees or not");
+    let rows: Vec<(String, usize)> = agreement
+        .objects
+        .iter()
+        .map(|o| (agreement.name(o), o.pairs))
+        .collect();
+    assert_eq!(
+        rows,
+        [
+            ("kettle lid".to_string(), 1),
+            ("kettle spout".to_string(), 1)
+        ]
+    );
+}

@@ -9,10 +9,13 @@ use serde::{Deserialize, Serialize};
 
 use crate::episode::EpisodeRecord;
 
-/// One object × robot: how often each engine succeeded, and how often they agreed.
+/// One object × part × robot: how often each engine succeeded, and how often they agreed.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct ObjectAgreement {
     pub object: String,
+    /// The target part (reports from before it: empty).
+    #[serde(default)]
+    pub part: String,
     pub robot: String,
     pub pairs: usize,
     /// Successes on each engine, in [`Agreement::engines`] order.
@@ -77,16 +80,18 @@ pub fn agreement(records: &[EpisodeRecord]) -> Option<Agreement> {
     }
     let first = by_base.values().next()?;
     let engines = first.map(|r| r.map_or("", |r| r.engine.name()));
-    let mut objects: BTreeMap<(String, String), ObjectAgreement> = BTreeMap::new();
+    // An object asked for by two parts (grasp20-parts: a kettle's lid and spout) is two rows.
+    let mut objects: BTreeMap<(String, String, String), ObjectAgreement> = BTreeMap::new();
     let mut disagreements = Vec::new();
     let (mut pairs, mut agreeing) = (0, 0);
     for (base, pair) in by_base {
         let [Some(x), Some(y)] = pair else { continue };
         pairs += 1;
         let o = objects
-            .entry((x.object.clone(), x.robot.clone()))
+            .entry((x.object.clone(), x.part.clone(), x.robot.clone()))
             .or_insert_with(|| ObjectAgreement {
                 object: x.object.clone(),
+                part: x.part.clone(),
                 robot: x.robot.clone(),
                 pairs: 0,
                 successes: [0, 0],
@@ -118,6 +123,20 @@ pub fn agreement(records: &[EpisodeRecord]) -> Option<Agreement> {
 }
 
 impl Agreement {
+    /// A row's object, with its part where the run asks for the object by more than one.
+    pub fn name(&self, o: &ObjectAgreement) -> String {
+        let parts = self
+            .objects
+            .iter()
+            .filter(|x| x.object == o.object && x.part != o.part)
+            .count();
+        if parts > 0 {
+            format!("{} {}", o.object, o.part)
+        } else {
+            o.object.clone()
+        }
+    }
+
     /// "engines agree on k/n episodes (r %)".
     pub fn headline(&self) -> String {
         format!(
@@ -143,7 +162,12 @@ impl Agreement {
             let _ = writeln!(
                 s,
                 "{:<16} {:<14} {:>6} {:>9} {:>9} {:>6}",
-                o.object, o.robot, o.pairs, o.successes[0], o.successes[1], o.agreeing
+                self.name(o),
+                o.robot,
+                o.pairs,
+                o.successes[0],
+                o.successes[1],
+                o.agreeing
             );
         }
         for d in &self.disagreements {
@@ -170,7 +194,12 @@ impl Agreement {
             let _ = writeln!(
                 s,
                 "| {} | {} | {} | {} | {} | {} |",
-                o.object, o.robot, o.pairs, o.successes[0], o.successes[1], o.agreeing
+                self.name(o),
+                o.robot,
+                o.pairs,
+                o.successes[0],
+                o.successes[1],
+                o.agreeing
             );
         }
         if !self.disagreements.is_empty() {

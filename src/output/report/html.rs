@@ -374,7 +374,7 @@ pub fn page(report: &Report, records: &[EpisodeRecord], media: &EpisodeMedia) ->
             let _ = write!(
                 s,
                 "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
-                esc(&o.object),
+                esc(&a.name(o)),
                 esc(&o.robot),
                 o.pairs,
                 o.successes[0],
