@@ -4,9 +4,6 @@
 
 mod common;
 
-use std::io::{BufRead, BufReader};
-use std::process::{Child, Command, Stdio};
-
 use nalgebra::Point3;
 use partgrasp::base::error::Error;
 use partgrasp::run::scenario::Scenario;
@@ -16,36 +13,8 @@ use partgrasp::stage::segment::{PartSegmenter, Prompt};
 use partgrasp::stage::sensor::PointCloud;
 
 /// The reference server with its example `predict`, on a free port; killed on drop.
-struct Server {
-    child: Child,
-    url: String,
-}
-
-impl Drop for Server {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-fn server(extra: &[&str]) -> Server {
-    let mut child = Command::new("python3")
-        .arg(common::root().join("scripts/segmenter_server.py"))
-        .args(["--example", "--port", "0"])
-        .args(extra)
-        .stdout(Stdio::piped())
-        .spawn()
-        .expect("python3 runs");
-    let mut line = String::new();
-    BufReader::new(child.stdout.take().expect("stdout"))
-        .read_line(&mut line)
-        .expect("the server prints its address");
-    let url = line
-        .trim()
-        .strip_prefix("listening on ")
-        .unwrap_or_else(|| panic!("unexpected first line {line:?} (is numpy installed?)"))
-        .to_string();
-    Server { child, url }
+fn server(extra: &[&str]) -> common::PythonServer {
+    common::python_server("segmenter_server.py", extra)
 }
 
 fn settings(url: &str) -> RemoteSettings {

@@ -5,8 +5,7 @@
 
 mod common;
 
-use std::io::{BufRead, BufReader};
-use std::process::{Child, Command, Stdio};
+use std::process::Child;
 
 use partgrasp::base::error::RemoteFault;
 use partgrasp::episode::gripper_description;
@@ -27,25 +26,6 @@ impl Drop for Server {
 fn serve_grasps() -> (Server, String) {
     let (child, addr) = common::serve(&["serve-grasps", "scenarios/grasp20.toml"], &[]);
     (Server(child), format!("http://{addr}"))
-}
-
-fn python_server() -> (Server, String) {
-    let mut child = Command::new("python3")
-        .arg(common::root().join("scripts/grasp_server.py"))
-        .args(["--example", "--port", "0"])
-        .stdout(Stdio::piped())
-        .spawn()
-        .expect("python3 runs");
-    let mut line = String::new();
-    BufReader::new(child.stdout.take().expect("stdout"))
-        .read_line(&mut line)
-        .expect("the server prints its address");
-    let url = line
-        .trim()
-        .strip_prefix("listening on ")
-        .unwrap_or_else(|| panic!("unexpected first line {line:?} (is numpy installed?)"))
-        .to_string();
-    (Server(child), url)
 }
 
 fn post(url: &str, path: &str, body: &str) -> (u16, String) {
@@ -170,8 +150,8 @@ fn conformance_of_serve_grasps() {
 #[test]
 #[ignore = "needs python3 with numpy (.ci/run installs it)"]
 fn conformance_of_the_python_reference_server() {
-    let (_server, url) = python_server();
-    conformance(&url);
+    let server = common::python_server("grasp_server.py", &[]);
+    conformance(&server.url);
 }
 
 fn run(scenario: &str, out: &std::path::Path, extra: &[&str]) {

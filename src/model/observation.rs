@@ -17,6 +17,7 @@ pub enum HitLabel {
 
 /// Pinhole intrinsics of the depth (left) imager, pixel centres at integer + 0.5.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Intrinsics {
     pub width: usize,
     pub height: usize,

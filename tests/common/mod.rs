@@ -192,3 +192,41 @@ pub fn hexahedron_obj(group_line: &str, corners: [(f64, f64, f64); 8]) -> String
     }
     obj
 }
+
+/// A reference server of `scripts/` (`segmenter_server.py`, `grasp_server.py`) with its example model
+/// on a free port, killed on drop.
+#[allow(dead_code)] // each test file uses only some of the helpers
+pub struct PythonServer {
+    child: std::process::Child,
+    pub url: String,
+}
+
+impl Drop for PythonServer {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// `python3 scripts/<script> --example --port 0 <extra>`, with the URL it printed first.
+#[allow(dead_code)]
+pub fn python_server(script: &str, extra: &[&str]) -> PythonServer {
+    use std::io::BufRead;
+    let mut child = std::process::Command::new("python3")
+        .arg(root().join("scripts").join(script))
+        .args(["--example", "--port", "0"])
+        .args(extra)
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .expect("python3 runs");
+    let mut line = String::new();
+    std::io::BufReader::new(child.stdout.take().expect("stdout"))
+        .read_line(&mut line)
+        .expect("the server prints its address");
+    let url = line
+        .trim()
+        .strip_prefix("listening on ")
+        .unwrap_or_else(|| panic!("unexpected first line {line:?} (is numpy installed?)"))
+        .to_string();
+    PythonServer { child, url }
+}

@@ -94,24 +94,13 @@ pub enum Pass {
     Fallback,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct WireIntrinsics {
-    pub width: usize,
-    pub height: usize,
-    pub fx: f64,
-    pub fy: f64,
-    pub cx: f64,
-    pub cy: f64,
-}
-
 /// The depth image the cloud came from and the camera pose it was taken from.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct WireView {
     /// world_from_camera as [x, y, z, qx, qy, qz, qw] (optical frame: z forward, y down).
     pub world_from_camera: [f64; 7],
-    pub intrinsics: WireIntrinsics,
+    pub intrinsics: Intrinsics,
     /// Row-major depth along the optical axis (m; 0 = no depth), little-endian f32, base64.
     pub depth_f32le_base64: String,
 }
@@ -217,18 +206,10 @@ impl WireRequest {
             table_height: req.table_height,
             seed: req.seed,
             view: req.view.map(|v| {
-                let k = &v.frame.intrinsics;
                 let bytes: Vec<u8> = v.frame.depth.iter().flat_map(|d| d.to_le_bytes()).collect();
                 WireView {
                     world_from_camera: pose_to_wire(&v.world_from_camera),
-                    intrinsics: WireIntrinsics {
-                        width: k.width,
-                        height: k.height,
-                        fx: k.fx,
-                        fy: k.fy,
-                        cx: k.cx,
-                        cy: k.cy,
-                    },
+                    intrinsics: v.frame.intrinsics,
                     depth_f32le_base64: b64.encode(bytes),
                 }
             }),
@@ -305,16 +286,11 @@ fn decode_view(v: &WireView) -> std::result::Result<(DepthFrame, Iso), String> {
     if depth.iter().any(|d| !d.is_finite() || *d < 0.0) {
         return Err("depth must be finite and ≥ 0".into());
     }
-    let intrinsics = Intrinsics {
-        width: k.width,
-        height: k.height,
-        fx: k.fx,
-        fy: k.fy,
-        cx: k.cx,
-        cy: k.cy,
-    };
     Ok((
-        DepthFrame { intrinsics, depth },
+        DepthFrame {
+            intrinsics: *k,
+            depth,
+        },
         pose_from_wire(&v.world_from_camera)?,
     ))
 }
