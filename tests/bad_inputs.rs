@@ -78,6 +78,7 @@ const CASES: &[Case] = &[
     case("settings", "grasp.approach_angles[1] = 100", SCN, "", "[settings.grasp]\napproach_angles = [0.0, 100.0]\n", &["settings.grasp.approach_angles[1]"]),
     case("settings", "dexterous.iterations = 10⁹", SCN, "", "[settings.dexterous]\niterations = 1000000000\n", &["settings.dexterous.iterations"]),
     case("settings", "dexterous.w_distance = -1", SCN, "", "[settings.dexterous]\nw_distance = -1.0\n", &["settings.dexterous.w_distance"]),
+    case("settings", "dexterous.off_part_clearance above its margin", SCN, "", "[settings.dexterous]\noff_part_clearance = 0.01\n", &["settings.dexterous.off_part_clearance", "off_part_margin"]),
     case("settings", "score.min_rise = 0", SCN, "", "[settings.score]\nmin_rise = 0.0\n", &["settings.score.min_rise"]),
     case("settings", "invariants.grip_force_ratio[0] = nan", SCN, "", "[settings.invariants]\ngrip_force_ratio = [nan, 1.5]\n", &["settings.invariants.grip_force_ratio[0]"]),
     case("settings", "sensor.analytic.max_incidence_deg = 200", SCN, "", "[settings.sensor.analytic]\nmax_incidence_deg = 200.0\n", &["settings.sensor.analytic.max_incidence_deg"]),

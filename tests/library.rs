@@ -480,16 +480,15 @@ fn grasp20_with_the_oracle_reaches_90_percent() {
     assert_mujoco_level("franka_panda", 0.9);
 }
 
-/// The UR5e + Shadow Hand's 200 grasp20 episodes with the oracle on MuJoCo: 156/200 = 78.0 % when
-/// MuJoCo became the default, against the engine issue's 80 % (open: the hand's own fidelity work is
-/// its own issue), so this guards the measured level; at most 1 % sim faults (2 then). With the
-/// published efforts and the J1 + J2 tendons (issue 39) it is 155/200 = 77.5 %: the same efforts with
-/// the rigid J1 = J2 give 160, and the grasp generator still plans every closure with J1 = J2
-/// (docs/decisions/0002).
+/// The UR5e + Shadow Hand's 200 grasp20 episodes with the oracle on MuJoCo against the engine
+/// issue's 80 %, with at most 1 % sim faults: 156/200 = 78.0 % when MuJoCo became the default, 155/199
+/// with the published efforts and the J1 + J2 tendons (issue 39, decision 0002), 163/199 = 81.9 %
+/// (1 sim fault) since a handle's attached end keeps the free end's margin and grips near the points
+/// off the part rank last (decision 0009).
 #[test]
 #[ignore]
-fn grasp20_shadow_hand_with_the_oracle_holds_its_mujoco_level() {
-    assert_mujoco_level("ur5e_shadow", 0.775);
+fn grasp20_shadow_hand_with_the_oracle_reaches_80_percent() {
+    assert_mujoco_level("ur5e_shadow", 0.8);
 }
 
 /// grasp20 with the oracle for `robot` ran on MuJoCo, reached `min_success`, and had at most 1 % sim

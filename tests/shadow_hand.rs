@@ -752,33 +752,29 @@ fn the_first_ranked_grip_keeps_the_fingertips_off_the_other_parts() {
 
 /// Regression: on grasp20 (rapier) 6 of the frying pan's 10 episodes lifted it with the thumb's
 /// distal phalanx on the pan: a handle's grip centres were kept 20 mm inside its ends, and the pan's
-/// centroid pulled them to the end at the pan's rim. An end that meets the rest of the object now
-/// keeps them `attached_end_margin` (50 mm) inside it. Checked on shadow-quick's view of the frying
-/// pan (placement 1): the hand of every first-pass candidate, in its grasp configuration, against the
-/// observed points off the handle.
+/// centroid pulled them to the end at the pan's rim. An end that meets the rest of the object then
+/// kept them 50 mm inside it, which left a folded umbrella's centre of mass far beyond the grip
+/// (decision 0009); now the end keeps 20 mm and every candidate whose hand comes within
+/// `off_part_clearance` of the points off the part ranks after those that keep it. Checked on
+/// shadow-quick's view of the saucepan at placement 4 (at the frying pan's, placement 1, the first
+/// grip is 3.4 mm clear either way now): the first-ranked candidate's hand, in its grasp
+/// configuration, against the observed points off the handle, with the clearance and without.
 #[test]
 fn a_handle_is_held_clear_of_the_pan_it_meets() {
-    let seen = PartSeen::new("frying_pan", "handle", 1);
-    let nearest = |attached_end_margin: f64| {
-        let candidates = seen.generate_with(|s| s.attached_end_margin = attached_end_margin);
-        assert!(!candidates.is_empty(), "no candidate");
-        candidates
-            .iter()
-            .map(|c| nearest_off_part(&seen, c))
-            .fold(f64::INFINITY, f64::min)
+    let seen = PartSeen::new("saucepan", "handle", 4);
+    let first = |clearance: f64| {
+        let candidates = seen.generate_with(|s| s.off_part_clearance = clearance);
+        nearest_off_part(&seen, candidates.first().expect("a candidate"))
     };
-    let default = &seen.scenario.settings.dexterous;
-    let (clear, old) = (
-        nearest(default.attached_end_margin),
-        nearest(default.end_margin),
-    );
+    let default = seen.scenario.settings.dexterous.off_part_clearance;
+    let (clear, without) = (first(default), first(0.0));
     eprintln!(
-        "nearest point off the handle: {clear:.4} m kept clear of the pan, {old:.4} m before"
+        "nearest point off the handle: {clear:.4} m with the clearance, {without:.4} m without"
     );
-    // Measured: 4.9 mm clear of the pan now, 1.0 mm inside it before.
+    // Measured: 11.1 mm clear with the clearance, 2.6 mm without.
     assert!(
-        clear > 0.003 && clear > old + 0.004,
-        "{clear:.4} m vs {old:.4} m before"
+        clear >= default && clear > without + 0.005,
+        "{clear:.4} m with the clearance vs {without:.4} m without"
     );
 }
 
@@ -931,23 +927,40 @@ fn grasp20_episode(
     (s, spec)
 }
 
+/// grasp20's episode `id`, with the oracle's masks.
+fn grasp20_oracle_episode(
+    id: &str,
+) -> (
+    partgrasp::run::scenario::Scenario,
+    partgrasp::episode::EpisodeSpec,
+) {
+    let s = partgrasp::run::scenario::Scenario::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/grasp20.toml"),
+    )
+    .unwrap();
+    let mut spec = s
+        .specs
+        .iter()
+        .find(|e| e.episode_id == id)
+        .cloned()
+        .unwrap();
+    spec.segmenter = partgrasp::stage::segment::SegmenterKind::Oracle;
+    (s, spec)
+}
+
 /// Regression: shadow-quick's mug episode (placement 0) had candidates, and every one of them put the
 /// arm through the table or out of reach: the episode ended `collision`. The fallback pass's grips,
 /// twisted 1.0 and 1.4 rad about the approach, put the wrist elsewhere, and one of them is executed.
 /// Since the completed part the mug's first pass plans there, and since the open hand's own
 /// penetration allowance so does grasp20's hammer at placement 4, which was the next such episode;
-/// then grasp20's mug at placement 3, until grips were kept off the rest of the object. Grasp20's
-/// toothbrush at placement 3 (seeds checked against that run's record) is one now: its first pass has
-/// five candidates, all out of reach, and the fallback's rank 7 lifts it.
+/// then grasp20's mug at placement 3, until grips were kept off the rest of the object; then
+/// grasp20's toothbrush at placement 3, until the attached-end margin and the off-part clearance
+/// (decision 0009). Grasp20's mug at placement 1, `{part}` form, is one now: its first pass has one
+/// candidate, out of reach, and the fallback's lifts it.
 #[test]
 fn grips_out_of_reach_fall_back_to_twisted_ones() {
     use partgrasp::stage::score::FailureReason;
-    let (mut s, spec) = grasp20_episode("toothbrush", 3);
-    assert_eq!(
-        (spec.placement_seed, spec.seed),
-        (7198721397508372987, 15116663597073808994),
-        "not grasp20's episode"
-    );
+    let (mut s, spec) = grasp20_oracle_episode("mug-handle-ur5e_shadow-part-p1");
     let twists = std::mem::take(&mut s.settings.dexterous.fallback_twists);
     let first_only = s.run_one(&spec).unwrap();
     assert!(no_grip_planned(&first_only), "{first_only:?}");
@@ -991,18 +1004,18 @@ fn the_open_hand_arrives_clear_of_the_lying_handle_it_used_to_press() {
     );
 }
 
-/// A grip that holds while the object turns about it reads `pivoted`, not `slipped`: grasp20's frying
-/// pan at placement 1 (`{part} of a {object}`), whose tripod grip on the handle rises 156 mm with 5 mm of
-/// slip while the pan's rim stays within 3 mm of the table. Before the reason existed, this read
-/// `slipped` like a hand that rose empty. (Placement 0 pivoted until the hand's published efforts and
-/// tendons; it now holds.)
+/// A grip that holds while the object turns about it reads `pivoted`, not `slipped`: grasp20's folded
+/// umbrella at placement 1 (`{part} of a {object}`), whose tripod grip on the handle rises 157 mm with
+/// 4 mm of slip while the canopy's end stays within 3 mm of the table. Before the reason existed, this
+/// read `slipped` like a hand that rose empty. (The frying pan at placement 0 pivoted until the hand's
+/// published efforts and tendons, at placement 1 until decision 0009; both hold now.)
 #[test]
-fn a_pan_turning_in_a_grip_that_holds_is_scored_pivoted() {
+fn an_object_turning_in_a_grip_that_holds_is_scored_pivoted() {
     use partgrasp::stage::score::FailureReason;
-    let (s, spec) = grasp20_episode("frying_pan", 1);
+    let (s, spec) = grasp20_episode("umbrella", 1);
     assert_eq!(
         (spec.placement_seed, spec.seed),
-        (5074354923204664622, 747681867220529680),
+        (7297775941670848764, 4175721013363036832),
         "not grasp20's episode"
     );
     let record = s.run_one(&spec).unwrap();
@@ -1014,6 +1027,26 @@ fn a_pan_turning_in_a_grip_that_holds_is_scored_pivoted() {
             && record.object_clearance_m < score.min_clearance,
         "{record:?}"
     );
+}
+
+/// Regression (decision 0009): grasp20's folded umbrella pivoted in 9 of its 10 Shadow Hand episodes
+/// on MuJoCo with the oracle: the grip held (rose ~150 mm, ~3 mm of slip) and the umbrella turned
+/// about it, canopy on the table. A handle's grip centres were kept 50 mm inside the end that meets
+/// the canopy, which left the 300 g umbrella's centre of mass 115 mm beyond the grip. The attached
+/// end now gets the free end's 20 mm, and candidates whose hand comes within `off_part_clearance`
+/// of the points off the part rank last instead. At placement 0 (`{part} of a {object}`) the
+/// umbrella is lifted; with the old margin and no clearance ranking it pivots.
+#[test]
+fn a_folded_umbrella_is_held_near_its_canopy_not_50_mm_up_its_handle() {
+    use partgrasp::stage::score::FailureReason;
+    let (mut s, spec) = grasp20_episode("umbrella", 0);
+    assert_eq!(spec.engine, partgrasp::stage::physics::EngineKind::Mujoco);
+    let now = s.run_one(&spec).unwrap();
+    assert!(now.success, "{now:?}");
+    let d = &mut s.settings.dexterous;
+    (d.attached_end_margin, d.off_part_clearance) = (0.05, 0.0);
+    let before = s.run_one(&spec).unwrap();
+    assert_eq!(before.failure, Some(FailureReason::Pivoted), "{before:?}");
 }
 
 /// Regression: in pinch and tripod the thumb is a post the fingers press the part against, and with

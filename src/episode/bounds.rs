@@ -279,6 +279,11 @@ pub const SETTINGS_RULES: &[Rule] = &[
         Closed(0.0, 0.2),
         "a margin (m)",
     ),
+    rule(
+        "dexterous.off_part_clearance",
+        Closed(0.0, 0.2),
+        "a clearance (m)",
+    ),
     rule("dexterous.body_shift", Closed(0.0, 0.2), "a distance (m)"),
     rule("dexterous.end_margin", Closed(0.0, 0.5), "a margin (m)"),
     rule(

@@ -54,6 +54,10 @@ pub(super) fn check_file(path: &Path, file: &ScenarioFile) -> Result<()> {
             "at least one [[objects]] entry",
         ));
     }
+    file.settings
+        .dexterous
+        .validate()
+        .map_err(|(field, expected)| Error::invalid(path, format!("settings.{field}"), expected))?;
     let sweep = &file.settings.corruption;
     let conditions = sweep.conditions().len() + usize::from(sweep.baseline || sweep.is_empty());
     let episodes = [
@@ -88,6 +92,10 @@ pub(super) fn check_file(path: &Path, file: &ScenarioFile) -> Result<()> {
         .sensor
         .validate()
         .map_err(|(field, expected)| Error::invalid(path, field, expected))?;
+    file.settings
+        .dexterous
+        .validate()
+        .map_err(|(field, expected)| Error::invalid(path, format!("settings.{field}"), expected))?;
     let sweep = &file.settings.corruption;
     sweep
         .validate()

@@ -34,7 +34,8 @@
 //!    approach) penetrates the observed cloud (the open hand by less than the closed) or
 //!    comes near the table, or whose thumb or fingers stay far from the part, are rejected; the rest
 //!    are ranked by energy plus a lever-arm penalty and a penalty on a steep grip axis (a pad pressing
-//!    down carries none of the weight), and returned with the wrist (TCP) pose, the approach,
+//!    down carries none of the weight), those whose palm or fingers come within `off_part_clearance`
+//!    of a point off the part after all the others, and returned with the wrist (TCP) pose, the approach,
 //!    the open (pregrasp) configuration, the refined contact configuration and the closing target.
 //! 6. **Fallback pass** (`GraspGenerator::generate_fallback`): when the episode can plan none of the
 //!    candidates (every one out of the arm's reach or with the arm through the table), the same centres
@@ -101,6 +102,15 @@ pub struct DexterousSettings {
     pub w_off_part: f64,
     /// Distance (m) from the hand within which points off the part count against a placement.
     pub off_part_margin: f64,
+    /// A candidate whose palm or fingers, in the grasp configuration, come nearer than this (m) to an
+    /// observed point off the part ranks after every candidate that keeps the clearance: a grip
+    /// planned with a fingertip 1-2 mm from a pan's body touches it once the grip settles, and the
+    /// energy's off-part term alone let such grips rank first. They are demoted, not dropped: with a
+    /// learned mask the points off the part include the part's own unmasked points, and dropping
+    /// them left the native segmenter's hammer and screwdriver without a grip the arm could reach.
+    /// This, not `attached_end_margin`, keeps the hand off the rest of the object (decision 0009).
+    /// At most `off_part_margin`, the distance within which the hand sees those points; 0: off.
+    pub off_part_clearance: f64,
     /// A compact part's grip moves this far (m) along the line the fingers lie on, away from the rest
     /// of the object when that lies to one side of the part (a loop handle's body), as far as the
     /// part reaches (0: off).
@@ -115,9 +125,11 @@ pub struct DexterousSettings {
     /// An elongated part's grasp centres stay this far inside its free ends (m).
     pub end_margin: f64,
     /// ... and this far inside an end that meets the rest of the object (m): observed points off the
-    /// part within `attached_distance` of the part's last centimetre there. The tripod's two fingers,
-    /// twisted about the approach, reach 30-40 mm along a handle either side of the grip, and the
-    /// thumb's tip curls past the handle: 20 mm from a frying pan's rim put it on the pan.
+    /// part within `attached_distance` of the part's last centimetre there. 50 mm until decision
+    /// 0009, to keep the tripod's twisted fingers and curled thumb tip off a frying pan's rim; that
+    /// margin left a folded umbrella's centre of mass 115 mm beyond the grip, and the umbrella turned
+    /// in 9 of 10 grips that held (`pivoted`). `off_part_clearance` keeps the hand off the rest of
+    /// the object now, and an attached end gets the free end's 20 mm.
     pub attached_end_margin: f64,
     /// How near (m) points off the part must come to an end of an elongated part for it to count as
     /// attached there.
@@ -146,6 +158,24 @@ pub struct DexterousSettings {
     pub surface_force_closure: bool,
 }
 
+impl DexterousSettings {
+    /// What the bounds table cannot say: the clearance check sees points off the part only within
+    /// `off_part_margin` of the hand.
+    pub fn validate(&self) -> std::result::Result<(), (&'static str, String)> {
+        if self.off_part_clearance > self.off_part_margin {
+            return Err((
+                "dexterous.off_part_clearance",
+                format!(
+                    "a clearance at most off_part_margin ({} m): the hand sees points off the part \
+                     only that far",
+                    self.off_part_margin
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
 impl Default for DexterousSettings {
     fn default() -> Self {
         DexterousSettings {
@@ -163,11 +193,12 @@ impl Default for DexterousSettings {
             w_alignment: 4.0,
             w_off_part: 1.0 / (0.002 * 0.002),
             off_part_margin: 0.005,
+            off_part_clearance: 0.003,
             body_shift: 0.01,
             w_torque: 300.0,
             w_level: 20.0,
             end_margin: 0.02,
-            attached_end_margin: 0.05,
+            attached_end_margin: 0.02,
             attached_distance: 0.01,
             center_spacing: 0.01,
             max_candidates: 16,

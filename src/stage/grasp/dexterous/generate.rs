@@ -60,17 +60,22 @@ impl DexterousGenerator {
         for &c in &centers {
             jobs.extend(self.center_jobs(&seen, &geometry, c, &normals[c], &preshapes, pass));
         }
-        let found: Vec<Option<GraspCandidate>> = jobs
+        let found: Vec<Option<(GraspCandidate, bool)>> = jobs
             .par_iter()
             .enumerate()
             .map(|(k, job)| {
                 self.evaluate_job(job, &apertures[job.preshape], &seen, &centroid, request, k)
             })
             .collect();
-        let mut out: Vec<GraspCandidate> = found.into_iter().flatten().collect();
-        out.sort_by(|a, b| b.score.total_cmp(&a.score));
+        let mut out: Vec<(GraspCandidate, bool)> = found.into_iter().flatten().collect();
+        // Grips that keep `off_part_clearance` from the points off the part first, by score; those
+        // nearer only after them, for when none of the first can be planned: with a learned mask the
+        // points "off the part" include the part's own unmasked points.
+        out.sort_by(|(a, a_near), (b, b_near)| {
+            a_near.cmp(b_near).then(b.score.total_cmp(&a.score))
+        });
         out.truncate(s.max_candidates);
-        out
+        out.into_iter().map(|(c, _)| c).collect()
     }
 
     /// The scene as the generator sees it, the part's estimated normals and its shape; None when the
@@ -362,7 +367,7 @@ impl DexterousGenerator {
         centroid: &Point3<f64>,
         request: &GraspRequest,
         k: usize,
-    ) -> Option<GraspCandidate> {
+    ) -> Option<(GraspCandidate, bool)> {
         let s = &self.settings;
         let p = &self.hand.hand.preshapes[job.preshape];
         let world_from_grasp = Iso::from_parts(
@@ -390,6 +395,9 @@ impl DexterousGenerator {
         if e.penetration > s.max_penetration || e.table > 0.0 {
             return None;
         }
+        // `e.off_part` is how far the nearest point off the part lies inside the margin.
+        let near_off_part =
+            s.off_part_clearance > 0.0 && e.off_part > s.off_part_margin - s.off_part_clearance;
         let whole = self.energy(
             p,
             &world_from_tcp,
@@ -422,7 +430,7 @@ impl DexterousGenerator {
         let grip_axis = thumb_to_finger
             .try_normalize(1e-9)
             .unwrap_or_else(Vector3::zeros);
-        Some(GraspCandidate {
+        let candidate = GraspCandidate {
             world_from_tcp,
             width: thumb_to_finger.norm(),
             score: -e.total
@@ -436,7 +444,8 @@ impl DexterousGenerator {
                 closed: p.closed.clone(),
                 approach,
             }),
-        })
+        };
+        Some((candidate, near_off_part))
     }
 
     /// A grip whose fingertips would dig into the table starts higher on the part: the fingers reach
