@@ -482,8 +482,8 @@ fn grasp20_with_the_oracle_reaches_90_percent() {
 
 /// The UR5e + Shadow Hand's 200 grasp20 episodes with the oracle on MuJoCo against the engine
 /// issue's 80 %, with at most 1 % sim faults: 156/200 = 78.0 % when MuJoCo became the default, 155/199
-/// with the published efforts and the J1 + J2 tendons (issue 39, decision 0002), 163/199 = 81.9 %
-/// (1 sim fault) since a handle's attached end keeps the free end's margin and grips near the points
+/// with the published efforts and the J1 + J2 tendons (issue 39, decision 0002), 163/200 = 81.5 %
+/// since a handle's attached end keeps the free end's margin and grips near the points
 /// off the part rank last (decision 0009).
 #[test]
 #[ignore]

@@ -1029,6 +1029,25 @@ fn an_object_turning_in_a_grip_that_holds_is_scored_pivoted() {
     );
 }
 
+/// Regression: grasp20's power drill at placement 1 (`{part}`, oracle, MuJoCo) was scored `sim_fault`
+/// ("joint tracking error 0.093 rad > 0.050 rad (joint4 during approach)"): the approach drove the hand
+/// into the handle at 167 N and the arm stalled against its torque limits. Physics behaved; the grasp
+/// failed. It is a `collision` now, the record saying so, with the contact force at the stall.
+#[test]
+fn an_approach_stalled_against_the_drill_is_a_collision() {
+    use partgrasp::stage::score::FailureReason;
+    let (s, spec) = grasp20_oracle_episode("power_drill-handle-ur5e_shadow-part-p1");
+    let record = s.run_one(&spec).unwrap();
+    assert_eq!(record.failure, Some(FailureReason::Collision), "{record:?}");
+    let detail = record.failure_detail.as_deref().unwrap_or("");
+    assert!(detail.contains("stalled against the object"), "{detail}");
+    let force = record.invariants.worst_tracking_contact_n.unwrap_or(0.0);
+    assert!(
+        force >= partgrasp::stage::physics::invariants::STALL_CONTACT_N,
+        "{force} N"
+    );
+}
+
 /// Regression (decision 0009): grasp20's folded umbrella pivoted in 9 of its 10 Shadow Hand episodes
 /// on MuJoCo with the oracle: the grip held (rose ~150 mm, ~3 mm of slip) and the umbrella turned
 /// about it, canopy on the table. A handle's grip centres were kept 50 mm inside the end that meets

@@ -191,6 +191,41 @@ fn violations_name_each_crossed_bound() {
     assert!(v[4].contains("sank 50.0 mm into the table"), "{v:?}");
 }
 
+/// Regression: on grasp20 (oracle, MuJoCo) the Shadow Hand's approach drove its hand into a power
+/// drill's handle and a pot lid's knob at 160-175 N; the UR5e's wrist joint fell 0.08-0.09 rad behind
+/// its command against its torque limit, and the episodes were scored `sim_fault`. Physics did what it
+/// should: the arm stalled against the object. That is a `collision`. A lag with the hand free of the
+/// object (or touching it lightly) is still a sim fault.
+#[test]
+fn an_arm_stalled_against_the_object_is_a_collision_not_a_sim_fault() {
+    let bounds = EpisodeSettings::default().invariants;
+    let stalled = PhysicsInvariants {
+        max_tracking_error_rad: 0.093,
+        worst_tracking: Some("joint4 during approach".into()),
+        worst_tracking_contact_n: Some(167.1),
+        ..Default::default()
+    };
+    assert!(stalled.violations(&bounds).is_empty());
+    let why = stalled.stall(&bounds).expect("a stall");
+    assert!(
+        why.contains("joint4 during approach") && why.contains("167 N"),
+        "{why}"
+    );
+    for free in [Some(3.3), None] {
+        let lagging = PhysicsInvariants {
+            worst_tracking_contact_n: free,
+            ..stalled.clone()
+        };
+        assert_eq!(lagging.violations(&bounds).len(), 1, "{free:?}");
+        assert!(lagging.stall(&bounds).is_none(), "{free:?}");
+    }
+    let within = PhysicsInvariants {
+        max_tracking_error_rad: 0.01,
+        ..stalled.clone()
+    };
+    assert!(within.stall(&bounds).is_none() && within.violations(&bounds).is_empty());
+}
+
 /// Regression (issue 40): grasp20-parts' Franka closed onto a ladle bowl's rim until its fingers reached
 /// their target; commanded 0.05 N, measured 0.1 N, the ratio 1.95 was scored `sim_fault` ("grip force
 /// 0.1 N is 1.95× the commanded 0.0 N"). Fingers commanded next to nothing squeeze nothing to check.

@@ -432,6 +432,9 @@ impl Episode<'_> {
         if !violations.is_empty() {
             rec.success = false;
             rec.fail(FailureReason::SimFault, violations.join("; "));
+        } else if let Some(stall) = rec.invariants.stall(&settings.invariants) {
+            rec.success = false;
+            rec.fail(FailureReason::Collision, stall);
         }
         result.map(|()| sim_time).map_err(|e| (e, sim_time))
     }

@@ -34,6 +34,13 @@ pub fn finger_squeeze(robot: &Robot, links: &[Iso], contacts: &[Contact], dt: f6
 /// servo residual.
 pub const MIN_GRIP_COMMAND_N: f64 = 1.0;
 
+/// Hand–object contact force (N) above which an arm that falls behind its command is stalled against
+/// the object, not a simulation misbehaving. The UR5e's wrist joints (28 N·m) stall once the hand
+/// presses about 100 N; the stalled approaches on grasp20 pressed 124-180 N, and an approach that
+/// arrives clear touches under 1 N (every grasp20 success on rapier's knife and spatula, decision
+/// 0002; `approach_contact_n`).
+pub const STALL_CONTACT_N: f64 = 50.0;
+
 /// Bounds of the per-episode invariants. Defaults come from the validation scenes
 /// (`partgrasp validate-physics`; table in docs/physics.md), with margin for contact on curved parts.
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
@@ -89,6 +96,10 @@ pub struct PhysicsInvariants {
     /// Which arm joint lagged its command most, in which phase; `None` in records written before it
     /// was named.
     pub worst_tracking: Option<String>,
+    /// The hand's contact force on the object (N) at the step where the arm lagged its command most;
+    /// `None` in records written before it was measured.
+    #[serde(default)]
+    pub worst_tracking_contact_n: Option<f64>,
     pub max_hold_relative_speed_mps: Option<f64>,
     /// Deepest the object's lowest point went below the table's top (m), sampled at 50 Hz; `None` in
     /// records written before it was measured.
@@ -96,7 +107,26 @@ pub struct PhysicsInvariants {
 }
 
 impl PhysicsInvariants {
-    /// The bounds this episode crossed, each as a sentence.
+    /// The arm fell behind its command by more than the tracking bound while the hand pressed the
+    /// object with at least [`STALL_CONTACT_N`]: the motion drove the hand into the object and the
+    /// arm's joints met their torque limits. That is physics doing what it should, and a grasp failure
+    /// (`collision`), not a `sim_fault`; the sentence says so.
+    pub fn stall(&self, bounds: &InvariantBounds) -> Option<String> {
+        let force = self.worst_tracking_contact_n?;
+        (self.max_tracking_error_rad > bounds.max_tracking_error && force >= STALL_CONTACT_N).then(
+            || {
+                format!(
+                    "the arm stalled against the object: {:.3} rad behind its command ({}) with \
+                     the hand pressing it at {force:.0} N",
+                    self.max_tracking_error_rad,
+                    self.worst_tracking.as_deref().unwrap_or("?")
+                )
+            },
+        )
+    }
+
+    /// The bounds this episode crossed, each as a sentence (a stall against the object is not one:
+    /// [`Self::stall`]).
     pub fn violations(&self, bounds: &InvariantBounds) -> Vec<String> {
         let mut out = Vec::new();
         if self.max_penetration_m > bounds.max_penetration {
@@ -122,7 +152,7 @@ impl PhysicsInvariants {
                 }
             }
         }
-        if self.max_tracking_error_rad > bounds.max_tracking_error {
+        if self.max_tracking_error_rad > bounds.max_tracking_error && self.stall(bounds).is_none() {
             out.push(format!(
                 "joint tracking error {:.3} rad > {:.3} rad ({})",
                 self.max_tracking_error_rad,
