@@ -548,6 +548,16 @@ impl PartSeen {
             .generate(&self.request())
             .unwrap()
     }
+
+    /// How far the first-ranked candidate's hand, with the settings `edit` changes, stays from the
+    /// observed points off the part ([`nearest_off_part`]).
+    fn first_ranked_clearance(
+        &self,
+        edit: impl FnOnce(&mut partgrasp::stage::grasp::DexterousSettings),
+    ) -> f64 {
+        let candidates = self.generate_with(edit);
+        nearest_off_part(self, candidates.first().expect("a candidate"))
+    }
 }
 
 /// The generator ranks level grips first when `w_level` dominates: the kettle's chosen grip had its
@@ -735,10 +745,7 @@ fn nearest_off_part(seen: &PartSeen, candidate: &partgrasp::stage::grasp::GraspC
 #[test]
 fn the_first_ranked_grip_keeps_the_fingertips_off_the_other_parts() {
     let seen = PartSeen::new("teapot", "handle", 0);
-    let clearance = |w_off_part: f64| {
-        let candidates = seen.generate_with(|s| s.w_off_part = w_off_part);
-        nearest_off_part(&seen, candidates.first().expect("a candidate"))
-    };
+    let clearance = |w_off_part: f64| seen.first_ranked_clearance(|s| s.w_off_part = w_off_part);
     let default = seen.scenario.settings.dexterous.w_off_part;
     let (with_term, without) = (clearance(default), clearance(0.0));
     eprintln!("nearest point off the part: {with_term:.4} m with the term, {without:.4} m without");
@@ -762,10 +769,7 @@ fn the_first_ranked_grip_keeps_the_fingertips_off_the_other_parts() {
 #[test]
 fn a_handle_is_held_clear_of_the_pan_it_meets() {
     let seen = PartSeen::new("saucepan", "handle", 4);
-    let first = |clearance: f64| {
-        let candidates = seen.generate_with(|s| s.off_part_clearance = clearance);
-        nearest_off_part(&seen, candidates.first().expect("a candidate"))
-    };
+    let first = |clearance: f64| seen.first_ranked_clearance(|s| s.off_part_clearance = clearance);
     let default = seen.scenario.settings.dexterous.off_part_clearance;
     let (clear, without) = (first(default), first(0.0));
     eprintln!(
@@ -813,6 +817,24 @@ fn a_loop_handle_is_held_beyond_the_body() {
     );
 }
 
+/// A shipped scenario and its first episode that `pick` accepts.
+fn scenario_episode(
+    scenario: &str,
+    pick: impl Fn(&partgrasp::episode::EpisodeSpec) -> bool,
+) -> (
+    partgrasp::run::scenario::Scenario,
+    partgrasp::episode::EpisodeSpec,
+) {
+    let s = partgrasp::run::scenario::Scenario::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("scenarios")
+            .join(scenario),
+    )
+    .unwrap();
+    let spec = s.specs.iter().find(|e| pick(e)).cloned().unwrap();
+    (s, spec)
+}
+
 /// shadow-quick's scenario and its episode with `object`.
 fn shadow_quick_episode(
     object: &str,
@@ -820,17 +842,7 @@ fn shadow_quick_episode(
     partgrasp::run::scenario::Scenario,
     partgrasp::episode::EpisodeSpec,
 ) {
-    let s = partgrasp::run::scenario::Scenario::load(
-        &Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/shadow-quick.toml"),
-    )
-    .unwrap();
-    let spec = s
-        .specs
-        .iter()
-        .find(|e| e.object == object)
-        .cloned()
-        .unwrap();
-    (s, spec)
+    scenario_episode("shadow-quick.toml", |e| e.object == object)
 }
 
 /// The episode executed no grip: every candidate was out of reach or put the arm through the table.
@@ -934,16 +946,7 @@ fn grasp20_oracle_episode(
     partgrasp::run::scenario::Scenario,
     partgrasp::episode::EpisodeSpec,
 ) {
-    let s = partgrasp::run::scenario::Scenario::load(
-        &Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/grasp20.toml"),
-    )
-    .unwrap();
-    let mut spec = s
-        .specs
-        .iter()
-        .find(|e| e.episode_id == id)
-        .cloned()
-        .unwrap();
+    let (s, mut spec) = scenario_episode("grasp20.toml", |e| e.episode_id == id);
     spec.segmenter = partgrasp::stage::segment::SegmenterKind::Oracle;
     (s, spec)
 }

@@ -17,8 +17,8 @@ pub(super) struct Executor<'a> {
     pub(super) phase: Phase,
     pub(super) max_tracking_error: f64,
     /// Where the largest tracking error happened: arm joint (index into the arm's joints), phase,
-    /// and the hand's contact force on the object then (N).
-    pub(super) worst_tracking: Option<(usize, Phase, f64)>,
+    /// and, on the way to the grasp, the hand's contact force on the object then (N).
+    pub(super) worst_tracking: Option<(usize, Phase, Option<f64>)>,
     /// Grip samples during the hold: (measured, commanded) squeeze force per finger (N).
     pub(super) hold_grip: Vec<(f64, f64)>,
     pub(super) max_hold_relative_speed: Option<f64>,
@@ -86,18 +86,19 @@ impl Executor<'_> {
         }
         if self.steps.is_multiple_of(5) {
             let q = self.rig.robot.arm_q(&self.engine.joint_positions());
-            let worst = q
-                .iter()
-                .zip(&self.arm_cmd)
-                .map(|(m, c)| (m - c).abs())
-                .enumerate()
-                .fold(None, |best: Option<(usize, f64)>, (j, e)| match best {
-                    Some((_, b)) if b >= e => best,
-                    _ => Some((j, e)),
-                });
-            if let Some((j, e)) = worst.filter(|&(_, e)| e > self.max_tracking_error) {
-                self.max_tracking_error = e;
-                self.worst_tracking = Some((j, self.phase, self.hand_contact_force()));
+            let mut worst = None;
+            for (j, (m, c)) in q.iter().zip(&self.arm_cmd).enumerate() {
+                if (m - c).abs() > self.max_tracking_error {
+                    self.max_tracking_error = (m - c).abs();
+                    worst = Some(j);
+                }
+            }
+            if let Some(j) = worst {
+                // On the way to the grasp the hand should touch nothing: what it presses then is
+                // what the arm stalled against ([`PhysicsInvariants::stall`]).
+                let pressing = matches!(self.phase, Phase::Pregrasp | Phase::Approach)
+                    .then(|| self.hand_contact_force());
+                self.worst_tracking = Some((j, self.phase, pressing));
             }
         }
         Ok(())
@@ -337,7 +338,7 @@ impl Executor<'_> {
                 .then(|| round6(self.hold_grip.iter().map(|g| g.0).fold(0.0, f64::max))),
             grip_force_mean_n: mean(|g| g.0),
             max_tracking_error_rad: round6(self.max_tracking_error),
-            worst_tracking_contact_n: self.worst_tracking.map(|(_, _, f)| round6(f)),
+            worst_tracking_contact_n: self.worst_tracking.and_then(|(_, _, f)| f.map(round6)),
             worst_tracking: self.worst_tracking.map(|(j, phase, _)| {
                 let robot = &self.rig.robot;
                 let joint = robot

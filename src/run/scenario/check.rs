@@ -54,10 +54,6 @@ pub(super) fn check_file(path: &Path, file: &ScenarioFile) -> Result<()> {
             "at least one [[objects]] entry",
         ));
     }
-    file.settings
-        .dexterous
-        .validate()
-        .map_err(|(field, expected)| Error::invalid(path, format!("settings.{field}"), expected))?;
     let sweep = &file.settings.corruption;
     let conditions = sweep.conditions().len() + usize::from(sweep.baseline || sweep.is_empty());
     let episodes = [

@@ -96,8 +96,10 @@ pub struct PhysicsInvariants {
     /// Which arm joint lagged its command most, in which phase; `None` in records written before it
     /// was named.
     pub worst_tracking: Option<String>,
-    /// The hand's contact force on the object (N) at the step where the arm lagged its command most;
-    /// `None` in records written before it was measured.
+    /// The hand's contact force on the object (N) at the step where the arm lagged its command most,
+    /// when that was on the way to the grasp (pregrasp or approach), where the hand should touch
+    /// nothing; `None` when the worst lag came in another phase (a loaded lift lags with the grip
+    /// pressing the object by design) and in records written before it was measured.
     #[serde(default)]
     pub worst_tracking_contact_n: Option<f64>,
     pub max_hold_relative_speed_mps: Option<f64>,
@@ -107,8 +109,8 @@ pub struct PhysicsInvariants {
 }
 
 impl PhysicsInvariants {
-    /// The arm fell behind its command by more than the tracking bound while the hand pressed the
-    /// object with at least [`STALL_CONTACT_N`]: the motion drove the hand into the object and the
+    /// On the way to the grasp the arm fell behind its command by more than the tracking bound while
+    /// the hand pressed the object with at least [`STALL_CONTACT_N`]: the motion drove the hand into the object and the
     /// arm's joints met their torque limits. That is physics doing what it should, and a grasp failure
     /// (`collision`), not a `sim_fault`; the sentence says so.
     pub fn stall(&self, bounds: &InvariantBounds) -> Option<String> {
