@@ -396,16 +396,22 @@ fn a_glb_whose_header_length_is_under_twelve_is_refused_not_a_panic() {
     assert!(e.to_string().contains("12 bytes"), "{e}");
 }
 
+/// The test GLB with the last byte of the first `needle` in its JSON chunk replaced by `byte`: one
+/// byte for one, so the GLB's chunk lengths stay right.
+fn glb_with_last_byte_of(needle: &str, byte: u8) -> Vec<u8> {
+    let mut bytes = glb();
+    let text = String::from_utf8_lossy(&bytes).into_owned();
+    let at = text.find(needle).unwrap() + needle.len() - 1;
+    bytes[at] = byte;
+    bytes
+}
+
 /// Found by `glb_bytes` in a fresh-clone .ci/run: a POSITION accessor of count 0 underflowed `count - 1`
 /// inside the gltf crate's reader (accessor/util.rs:384).
 #[test]
 fn a_glb_with_an_empty_position_accessor_is_refused_not_a_panic() {
-    let good = glb();
-    let text = String::from_utf8_lossy(&good).into_owned();
-    // Same length, so the chunk sizes stay right: the POSITION accessor's `"count":4` → `"count":0`.
-    let at = text.find("\"count\":4").unwrap() + "\"count\":".len();
-    let mut bad = good.clone();
-    bad[at] = b'0';
+    // The POSITION accessor's `"count":4` → `"count":0`.
+    let bad = glb_with_last_byte_of("\"count\":4", b'0');
     let e = partgrasp::model::scene::mesh::parse_mesh(&bad, &dir().join("empty.glb")).unwrap_err();
     assert!(e.to_string().contains("holds no elements"), "{e}");
 }
@@ -414,12 +420,8 @@ fn a_glb_with_an_empty_position_accessor_is_refused_not_a_panic() {
 /// validator saw it; gltf-json 1.4.1 indexed `accessors[0]` and the run panicked.
 #[test]
 fn a_glb_whose_position_accessor_is_missing_is_refused_not_a_panic() {
-    let good = glb();
-    let text = String::from_utf8_lossy(&good).into_owned();
-    // Same length, so the GLB's chunk sizes stay right: `"accessors":[` → `"accessorz":[`.
-    let at = text.find("\"accessors\"").unwrap() + "\"accessor".len();
-    let mut bad = good.clone();
-    bad[at] = b'z';
+    // `"accessors":[` → `"accessorz":[`.
+    let bad = glb_with_last_byte_of("\"accessors", b'z');
     let e = partgrasp::model::scene::mesh::parse_mesh(&bad, &dir().join("noacc.glb")).unwrap_err();
     assert!(e.to_string().contains("accessor"), "{e}");
 }
