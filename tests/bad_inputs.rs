@@ -106,6 +106,11 @@ const CASES: &[Case] = &[
     // imported meshes
     Case { object: "blob", ..case("mesh", "OBJ vertex `v nan nan nan`", "objects/blob.obj", "v 0.02 0.02 0.02", "v nan nan nan", &["blob.obj", "not finite"]) },
     Case { object: "blob", ..case("mesh", "mesh.scale = 0", "objects/blob.toml", "scale = 1.0", "scale = 0.0", &["mesh.scale"]) },
+    Case { object: "bar", ..case("mesh", "STL vertex `nan`", "objects/bar.stl", "vertex -0.05 -0.01 0", "vertex nan -0.01 0", &["bar.stl", "finite"]) },
+    Case { object: "bar", ..case("mesh", "region x = [0.1, 0.001]", "objects/bar.toml", "x = [0.001, 0.1]", "x = [0.1, 0.001]", &["parts[0].region.x"]) },
+    Case { object: "bar", ..case("mesh", "a region holding no triangle", "objects/bar.toml", "x = [0.001, 0.1]", "x = [0.5, 0.6]", &["parts[0].region", "centroid"]) },
+    Case { object: "bar", ..case("mesh", "mesh.package not pinned", "objects/bar.toml", "mesh = { file", "mesh = { package = \"MyoSuite>=2\", file", &["mesh.package", "pinned"]) },
+    case("object", "a region on an object without a mesh", MUG, "name = \"handle\"\n", "name = \"handle\"\nregion = { x = [0.0, 0.1] }\n", &["parts[1].region", "mesh"]),
     Case { object: "tree", ..case("mesh", "glTF node cycle", "objects/tree.gltf", "\"children\": [1]}, {\"mesh\": 0", "\"children\": [1]}, {\"children\": [0], \"mesh\": 0", &["tree.gltf", "reached twice"]) },
     // layout
     case("layout", "table top_height = nan", LAYOUT, "top_height = 0.75", "top_height = nan", &["table.top_height"]),
@@ -164,9 +169,25 @@ fn sandbox(dir: &Path, object: &str) -> PathBuf {
     )
 }
 
-/// `blob` (an OBJ cube, group `body`) and `tree` (a glTF triangle fan in two nodes, the second the
-/// first's child, with its buffer in `tree.bin`).
+/// `blob` (an OBJ cube, group `body`), `tree` (a glTF triangle fan in two nodes, the second the
+/// first's child, with its buffer in `tree.bin`) and `bar` (an ASCII STL of two boxes, one mesh the
+/// part `head`'s region cuts in two).
 fn write_mesh_objects(dir: &Path) {
+    let stl = common::boxes_ascii_stl(
+        "bar",
+        &[
+            ([-0.05, -0.01, 0.0], [0.0, 0.01, 0.02]),
+            ([0.002, -0.02, 0.0], [0.03, 0.02, 0.03]),
+        ],
+    );
+    std::fs::write(dir.join("bar.stl"), stl).unwrap();
+    std::fs::write(
+        dir.join("bar.toml"),
+        "name = \"bar\"\ncategory = \"bar\"\nfriction = 0.6\nmesh = { file = \"bar.stl\" }\n\n\
+         [[parts]]\nname = \"head\"\nmass = 0.05\nregion = { x = [0.001, 0.1] }\n\n\
+         [[parts]]\nname = \"body\"\nmass = 0.05\nmesh_groups = [\"bar\"]\n",
+    )
+    .unwrap();
     let obj = common::hexahedron_obj(
         "o body",
         [
@@ -280,7 +301,7 @@ fn run_case(c: &Case) -> Outcome {
 #[test]
 fn every_bad_input_is_refused_at_load_naming_the_file_and_the_field() {
     // The sandbox itself is good: the unedited scenario of each object runs.
-    for object in ["mug", "blob", "tree"] {
+    for object in ["mug", "blob", "tree", "bar"] {
         let dir = tempfile::tempdir().unwrap();
         let scenario = sandbox(dir.path(), object);
         let out = common::partgrasp()

@@ -236,6 +236,26 @@ fn glb() -> Vec<u8> {
     common::glb(&json, &bin)
 }
 
+/// A binary STL of a tetrahedron: an 80-byte header, the triangle count, and per triangle a normal,
+/// three corners and a 2-byte attribute.
+fn binary_stl() -> Vec<u8> {
+    let v = [
+        [0.0f32, 0.0, 0.0],
+        [0.04, 0.0, 0.0],
+        [0.0, 0.04, 0.0],
+        [0.0, 0.0, 0.04],
+    ];
+    let faces = [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]];
+    let mut b = vec![0u8; 80];
+    b.extend((faces.len() as u32).to_le_bytes());
+    for f in faces {
+        b.extend([0.0f32; 3].iter().flat_map(|c| c.to_le_bytes()));
+        b.extend(f.iter().flat_map(|&i| v[i]).flat_map(|c| c.to_le_bytes()));
+        b.extend(0u16.to_le_bytes());
+    }
+    b
+}
+
 fn dir() -> PathBuf {
     common::root().join("scenes/objects")
 }
@@ -287,6 +307,23 @@ proptest! {
     fn obj(ops in mutations()) {
         let path = dir().join("fuzz.obj");
         if let Err(e) = partgrasp::model::scene::mesh::parse_mesh(&apply(OBJ.as_bytes(), &ops), &path) {
+            prop_assert!(names(&path, &e), "{e}");
+        }
+    }
+
+    #[test]
+    fn stl_ascii(ops in mutations()) {
+        let path = dir().join("fuzz.stl");
+        let seed = common::boxes_ascii_stl("fuzz", &[([0.0, 0.0, 0.0], [0.04, 0.02, 0.01])]);
+        if let Err(e) = partgrasp::model::scene::mesh::parse_mesh(&apply(seed.as_bytes(), &ops), &path) {
+            prop_assert!(names(&path, &e), "{e}");
+        }
+    }
+
+    #[test]
+    fn stl_binary(ops in mutations()) {
+        let path = dir().join("fuzz.stl");
+        if let Err(e) = partgrasp::model::scene::mesh::parse_mesh(&apply(&binary_stl(), &ops), &path) {
             prop_assert!(names(&path, &e), "{e}");
         }
     }
@@ -424,4 +461,15 @@ fn a_glb_whose_position_accessor_is_missing_is_refused_not_a_panic() {
     let bad = glb_with_last_byte_of("\"accessors", b'z');
     let e = partgrasp::model::scene::mesh::parse_mesh(&bad, &dir().join("noacc.glb")).unwrap_err();
     assert!(e.to_string().contains("accessor"), "{e}");
+}
+
+#[test]
+fn the_stl_seeds_parse_as_one_group_each() {
+    let mesh = partgrasp::model::scene::mesh::parse_mesh;
+    assert_eq!(mesh(&binary_stl(), &dir().join("t.stl")).unwrap(), (1, 4));
+    let ascii = common::boxes_ascii_stl("t", &[([0.0, 0.0, 0.0], [0.04, 0.02, 0.01])]);
+    assert_eq!(
+        mesh(ascii.as_bytes(), &dir().join("t.stl")).unwrap(),
+        (1, 8)
+    );
 }

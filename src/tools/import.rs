@@ -519,6 +519,7 @@ fn object_file(
             density: None,
             friction: None,
             albedo: None,
+            region: None,
             shapes: Vec::new(),
         })
         .collect();
@@ -533,6 +534,7 @@ fn object_file(
         rest_rpy,
         mesh: Some(MeshSource {
             file: relative_path(&req.mesh, &req.out),
+            package: None,
             scale: unit.metres(),
             up: (up != file_up).then_some(up),
             decomposer: req.decomposer,

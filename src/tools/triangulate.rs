@@ -91,6 +91,7 @@ pub fn triangulate(path: &Path, edge: f64, out: &Path) -> Result<(PathBuf, PathB
     );
     file.mesh = Some(MeshSource {
         file: PathBuf::from(format!("{stem}.obj")),
+        package: None,
         scale: 1.0,
         up: None,
         decomposer: None,

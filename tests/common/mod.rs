@@ -174,24 +174,53 @@ pub fn hexahedron_obj(group_line: &str, corners: [(f64, f64, f64); 8]) -> String
     for (x, y, z) in corners {
         obj += &format!("v {x} {y} {z}\n");
     }
-    for f in [
-        [1, 3, 2],
-        [1, 4, 3],
-        [5, 6, 7],
-        [5, 7, 8],
-        [1, 2, 6],
-        [1, 6, 5],
-        [2, 3, 7],
-        [2, 7, 6],
-        [3, 4, 8],
-        [3, 8, 7],
-        [4, 1, 5],
-        [4, 5, 8],
-    ] {
+    for f in HEXAHEDRON_FACES {
         obj += &format!("f {} {} {}\n", f[0], f[1], f[2]);
     }
     obj
 }
+
+/// An ASCII STL of axis-aligned boxes (`(min, max)` corners), outward faces: STL has no groups, so
+/// it imports as one group named after the file.
+pub fn boxes_ascii_stl(name: &str, boxes: &[([f64; 3], [f64; 3])]) -> String {
+    let mut stl = format!("solid {name}\n");
+    for (lo, hi) in boxes {
+        let c = |i: usize| {
+            let (x, y) = [
+                (lo[0], lo[1]),
+                (hi[0], lo[1]),
+                (hi[0], hi[1]),
+                (lo[0], hi[1]),
+            ][i % 4];
+            [x, y, if i < 4 { lo[2] } else { hi[2] }]
+        };
+        for f in HEXAHEDRON_FACES {
+            stl += "facet normal 0 0 0\nouter loop\n";
+            for k in f {
+                let [x, y, z] = c(k - 1);
+                stl += &format!("vertex {x} {y} {z}\n");
+            }
+            stl += "endloop\nendfacet\n";
+        }
+    }
+    stl + &format!("endsolid {name}\n")
+}
+
+/// The hexahedron's 12 triangles (1-based corners: the bottom four, then the top four).
+const HEXAHEDRON_FACES: [[usize; 3]; 12] = [
+    [1, 3, 2],
+    [1, 4, 3],
+    [5, 6, 7],
+    [5, 7, 8],
+    [1, 2, 6],
+    [1, 6, 5],
+    [2, 3, 7],
+    [2, 7, 6],
+    [3, 4, 8],
+    [3, 8, 7],
+    [4, 1, 5],
+    [4, 5, 8],
+];
 
 /// A reference server of `scripts/` (`segmenter_server.py`, `grasp_server.py`) with its example model
 /// on a free port, killed on drop.

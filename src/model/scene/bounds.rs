@@ -44,6 +44,21 @@ pub const OBJECT_RULES: &[Rule] = &[
         "a number of convex pieces (0: no limit)",
     ),
     rule("parts[].mass", AboveTo(0.0, 1000.0), "a part's mass (kg)"),
+    rule(
+        "parts[].region.x[]",
+        Closed(-OBJECT_SIZE, OBJECT_SIZE),
+        "a coordinate (m)",
+    ),
+    rule(
+        "parts[].region.y[]",
+        Closed(-OBJECT_SIZE, OBJECT_SIZE),
+        "a coordinate (m)",
+    ),
+    rule(
+        "parts[].region.z[]",
+        Closed(-OBJECT_SIZE, OBJECT_SIZE),
+        "a coordinate (m)",
+    ),
     rule("parts[].density", AboveTo(0.0, 1e5), "a density (kg/m³)"),
     rule(
         "parts[].friction",

@@ -154,6 +154,7 @@ fn part(name: &str, synonyms: &[&str], mass: f64, shapes: Vec<ShapeSpec>) -> Par
         friction: None,
         albedo: None,
         mesh_groups: Vec::new(),
+        region: None,
         shapes,
     }
 }

@@ -1,5 +1,6 @@
 //! Imported meshes as objects: OBJ groups/objects (`tobj`) or glTF/GLB named nodes/meshes (`gltf`)
-//! become parts. Each part keeps two geometries, as simulators with real assets do: its triangles as
+//! become parts; an STL file (`stl_io`) is one group named after the file, which boxes
+//! ([`super::region`]) can cut into parts. The file may come from a PyPI package ([`super::package`]). Each part keeps two geometries, as simulators with real assets do: its triangles as
 //! the surface the camera sees, and their convex decomposition ([`super::decompose`], CoACD by default)
 //! as what the engines collide and integrate mass over (a triangle mesh cannot carry mass or collide
 //! robustly with other meshes in rapier).
@@ -16,6 +17,7 @@ use parry3d::shape::SharedShape;
 use serde::{Deserialize, Serialize};
 
 use super::decompose::{self, Method, Refused, Settings, TriMesh};
+use super::region::{self, Region};
 
 use crate::base::error::{Error, Result};
 use crate::base::math::Iso;
@@ -41,12 +43,18 @@ impl UpAxis {
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct MeshSource {
-    /// Relative to the object file. `.obj`, `.glb` or `.gltf` (with its buffers in files, not data URIs).
+    /// Relative to the object file (or, with `package`, a path inside the package). `.obj`, `.stl`,
+    /// `.glb` or `.gltf` (with its buffers in files, not data URIs).
     pub file: PathBuf,
+    /// A pinned PyPI requirement (`"MyoSuite==2.2.0"`) whose wheel holds `file`: fetched with pip into
+    /// the cache on first use ([`super::package`]), so an object file can name a public asset without
+    /// the asset being committed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub package: Option<String>,
     /// Multiplies every coordinate: 0.001 for a file in millimetres.
     #[serde(default = "one", skip_serializing_if = "is_one")]
     pub scale: f64,
-    /// Defaults to `y` for glTF (its convention), `z` for OBJ.
+    /// Defaults to `y` for glTF (its convention), `z` for OBJ and STL.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub up: Option<UpAxis>,
     /// How the parts are made convex: `coacd` (the default) or `vhacd` (no native library).
@@ -97,11 +105,26 @@ pub struct ImportedGroup {
 pub struct ImportedMesh {
     pub file: PathBuf,
     groups: BTreeMap<String, ImportedGroup>,
+    /// What each part with a `region` cut out of its groups, by part name.
+    regions: BTreeMap<String, ImportedGroup>,
+}
+
+/// A part's `region`: the box, the groups it cuts (all of the file's when empty) and the field errors
+/// name (`parts[1].region`).
+pub struct RegionClaim<'a> {
+    pub part: &'a str,
+    pub groups: &'a [String],
+    pub region: Region,
+    pub field: String,
 }
 
 impl ImportedMesh {
     pub fn take(&mut self, name: &str) -> Option<ImportedGroup> {
         self.groups.remove(name)
+    }
+    /// What the part `name`'s region cut out (once).
+    pub fn take_region(&mut self, name: &str) -> Option<ImportedGroup> {
+        self.regions.remove(name)
     }
     /// Groups not taken yet.
     pub fn names(&self) -> Vec<String> {
@@ -162,8 +185,9 @@ pub fn parse_mesh(bytes: &[u8], file: &Path) -> Result<(usize, usize)> {
         .map(|e| e.to_ascii_lowercase());
     let groups = match ext.as_deref() {
         Some("obj") => read_obj(bytes),
+        Some("stl") => read_stl(bytes, file),
         Some("glb") | Some("gltf") => read_gltf(bytes, file),
-        _ => Err("not a .obj, .glb or .gltf file".to_string()),
+        _ => Err("not a .obj, .stl, .glb or .gltf file".to_string()),
     }
     .and_then(|g| check_vertices(&g).map(|()| g))
     .map_err(|message| Error::Mesh {
@@ -177,7 +201,7 @@ pub fn parse_mesh(bytes: &[u8], file: &Path) -> Result<(usize, usize)> {
 }
 
 /// The named groups of a mesh file as the file has them (no scale, no axes), and the file format's up
-/// axis (+y for glTF, +z for OBJ). `object_file` names the field in errors (`mesh.file`).
+/// axis (+y for glTF, +z for OBJ and STL). `object_file` names the field in errors (`mesh.file`).
 pub fn read_groups(file: &Path, object_file: &Path) -> Result<(BTreeMap<String, TriMesh>, UpAxis)> {
     let mesh_err = |message: String| Error::Mesh {
         path: file.to_path_buf(),
@@ -193,12 +217,13 @@ pub fn read_groups(file: &Path, object_file: &Path) -> Result<(BTreeMap<String, 
         .map(|e| e.to_ascii_lowercase());
     let (groups, default_up) = match ext.as_deref() {
         Some("obj") => (read_obj(&bytes).map_err(mesh_err)?, UpAxis::Z),
+        Some("stl") => (read_stl(&bytes, file).map_err(mesh_err)?, UpAxis::Z),
         Some("glb") | Some("gltf") => (read_gltf(&bytes, file).map_err(mesh_err)?, UpAxis::Y),
         _ => {
             return Err(Error::invalid(
                 object_file,
                 "mesh.file",
-                "a .obj, .glb or .gltf file",
+                "a .obj, .stl, .glb or .gltf file",
             ))
         }
     };
@@ -211,11 +236,26 @@ pub fn read_groups(file: &Path, object_file: &Path) -> Result<(BTreeMap<String, 
     Ok((groups, default_up))
 }
 
-pub fn import(src: &MeshSource, object_file: &Path) -> Result<ImportedMesh> {
-    let file = object_file
-        .parent()
-        .unwrap_or(Path::new("."))
-        .join(&src.file);
+/// Reads `src`'s file (fetching its package first if it names one), cuts the parts' regions out of its
+/// groups in the claims' order, and decomposes every region and every group left.
+pub fn import(
+    src: &MeshSource,
+    object_file: &Path,
+    claims: &[RegionClaim],
+) -> Result<ImportedMesh> {
+    let file = match &src.package {
+        Some(req) => super::package::file(req, &src.file).map_err(|message| {
+            Error::invalid(
+                object_file,
+                "mesh.package",
+                format!("PyPI's {req} holding {}: {message}", src.file.display()),
+            )
+        })?,
+        None => object_file
+            .parent()
+            .unwrap_or(Path::new("."))
+            .join(&src.file),
+    };
     if !(src.scale > 0.0 && src.scale.is_finite()) {
         return Err(Error::invalid(
             object_file,
@@ -233,42 +273,97 @@ pub fn import(src: &MeshSource, object_file: &Path) -> Result<ImportedMesh> {
             "a VHACD resolution from 8 to 256",
         ));
     }
+    let mut groups: BTreeMap<String, TriMesh> = groups
+        .into_iter()
+        .map(|(name, g)| (name, in_object_frame(g, src.scale, up)))
+        .collect();
+    let cut = cut_regions(&mut groups, claims, object_file)?;
     let decomposer = decompose::decomposer(&settings);
     let cache = cache_dir();
-    let mut out = BTreeMap::new();
-    for (name, g) in groups {
-        let surface = in_object_frame(g, src.scale, up);
-        let d = decompose::decompose_cached(decomposer.as_ref(), &surface, cache.as_deref())
-            .map_err(|why| Error::Mesh {
-                path: file.clone(),
-                message: format!(
-                    "group `{name}`: {} decomposition failed: {why}",
-                    settings.method.name()
-                ),
-            })?;
-        let pieces: Vec<_> = d
-            .pieces
+    let decompose_all = |meshes: BTreeMap<String, TriMesh>, what: &str| {
+        meshes
             .into_iter()
-            .map(|p| (Iso::identity(), p.shape))
-            .collect();
-        if pieces.is_empty() {
-            return Err(Error::Mesh {
-                path: file,
-                message: format!(
-                    "group `{name}` has no volume to decompose (is it a closed surface?)"
-                ),
-            });
+            .map(|(name, surface)| {
+                let g = decompose_group(decomposer.as_ref(), surface, cache.as_deref(), &settings)
+                    .map_err(|message| Error::Mesh {
+                        path: file.clone(),
+                        message: format!("{what} `{name}`: {message}"),
+                    })?;
+                Ok((name, g))
+            })
+            .collect::<Result<BTreeMap<_, _>>>()
+    };
+    let regions = decompose_all(cut, "the region of part")?;
+    let groups = decompose_all(groups, "group")?;
+    Ok(ImportedMesh {
+        file,
+        groups,
+        regions,
+    })
+}
+
+/// Moves each claim's triangles out of its groups into a mesh of its own (by part name); groups left
+/// with no triangle are dropped. A region that holds no triangle is an error: its box is wrong.
+fn cut_regions(
+    groups: &mut BTreeMap<String, TriMesh>,
+    claims: &[RegionClaim],
+    object_file: &Path,
+) -> Result<BTreeMap<String, TriMesh>> {
+    let mut cut = BTreeMap::new();
+    for c in claims {
+        let mut taken = TriMesh::default();
+        for (name, g) in groups.iter_mut() {
+            if !c.groups.is_empty() && !c.groups.contains(name) {
+                continue;
+            }
+            let (inside, rest) = region::split(g, &c.region);
+            append(&mut taken, inside);
+            *g = rest;
         }
-        out.insert(
-            name,
-            ImportedGroup {
-                surface,
-                pieces,
-                refused: d.refused,
-            },
-        );
+        if taken.triangles.is_empty() {
+            return Err(Error::invalid(
+                object_file,
+                &c.field,
+                format!(
+                    "a box holding the centroid of at least one triangle still free in {} (object frame: metres, z up, before rest_rpy)",
+                    if c.groups.is_empty() { "the mesh".to_string() } else { format!("group(s) {}", c.groups.join(", ")) }
+                ),
+            ));
+        }
+        cut.insert(c.part.to_string(), taken);
+        groups.retain(|_, g| !g.triangles.is_empty());
     }
-    Ok(ImportedMesh { file, groups: out })
+    Ok(cut)
+}
+
+fn append(to: &mut TriMesh, from: TriMesh) {
+    let base = to.vertices.len() as u32;
+    to.vertices.extend(from.vertices);
+    to.triangles
+        .extend(from.triangles.into_iter().map(|t| t.map(|i| base + i)));
+}
+
+fn decompose_group(
+    decomposer: &dyn decompose::Decomposer,
+    surface: TriMesh,
+    cache: Option<&Path>,
+    settings: &Settings,
+) -> std::result::Result<ImportedGroup, String> {
+    let d = decompose::decompose_cached(decomposer, &surface, cache)
+        .map_err(|why| format!("{} decomposition failed: {why}", settings.method.name()))?;
+    let pieces: Vec<_> = d
+        .pieces
+        .into_iter()
+        .map(|p| (Iso::identity(), p.shape))
+        .collect();
+    if pieces.is_empty() {
+        return Err("has no volume to decompose (is it a closed surface?)".into());
+    }
+    Ok(ImportedGroup {
+        surface,
+        pieces,
+        refused: d.refused,
+    })
 }
 
 /// A group in the object frame: scaled to metres, z up.
@@ -320,6 +415,38 @@ fn read_obj(bytes: &[u8]) -> std::result::Result<BTreeMap<String, Group>, String
                 .chunks_exact(3)
                 .map(|t| [base + t[0], base + t[1], base + t[2]]),
         );
+    }
+    Ok(groups)
+}
+
+/// An STL file (binary or ASCII) as one group named after the file's stem: the format has no groups.
+fn read_stl(bytes: &[u8], file: &Path) -> std::result::Result<BTreeMap<String, Group>, String> {
+    let mesh = stl_io::read_stl(&mut std::io::Cursor::new(bytes))
+        .map_err(|e| format!("not a valid STL file: {e}"))?;
+    if mesh.vertices.len() > MAX_MESH_VERTICES {
+        return Err(format!(
+            "more than the {MAX_MESH_VERTICES} vertices a mesh may have (decimate it)"
+        ));
+    }
+    let name = file
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "mesh".into());
+    let group = Group {
+        vertices: mesh
+            .vertices
+            .iter()
+            .map(|v| [v[0] as f64, v[1] as f64, v[2] as f64])
+            .collect(),
+        triangles: mesh
+            .faces
+            .iter()
+            .map(|f| f.vertices.map(|i| i as u32))
+            .collect(),
+    };
+    let mut groups = BTreeMap::new();
+    if !group.triangles.is_empty() {
+        groups.insert(name, group);
     }
     Ok(groups)
 }

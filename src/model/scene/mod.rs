@@ -9,6 +9,8 @@ pub mod decompose;
 pub mod library;
 pub mod mesh;
 mod object;
+pub mod package;
+pub mod region;
 pub mod rest;
 
 use std::path::{Path, PathBuf};

@@ -101,6 +101,10 @@ pub struct PartFile {
     /// part's own name.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub mesh_groups: Vec<String>,
+    /// A box (object frame, metres) that cuts this part's triangles out of its `mesh_groups` (all of
+    /// the mesh's when none are named): for a mesh that comes as one piece ([`super::region`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub region: Option<super::region::Region>,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub shapes: Vec<ShapeSpec>,
 }
@@ -543,6 +547,39 @@ impl ObjectFile {
     }
 }
 
+/// The parts' regions, in file order, each checked; a region needs an object-level `mesh` to cut.
+fn region_claims<'a>(
+    file: &'a ObjectFile,
+    path: &Path,
+) -> Result<Vec<super::mesh::RegionClaim<'a>>> {
+    let mut claims = Vec::new();
+    for (i, p) in file.parts.iter().enumerate() {
+        let Some(region) = p.region else { continue };
+        let field = format!("parts[{i}].region");
+        if file.mesh.is_none() {
+            return Err(Error::invalid(
+                path,
+                field,
+                "an object-level `mesh` for the box to cut",
+            ));
+        }
+        if let Some(axis) = region.invalid_axis() {
+            return Err(Error::invalid(
+                path,
+                format!("{field}.{axis}"),
+                "a range [lower, upper] of finite metres, lower < upper (and at least one of x, y, z)",
+            ));
+        }
+        claims.push(super::mesh::RegionClaim {
+            part: &p.name,
+            groups: &p.mesh_groups,
+            region,
+            field,
+        });
+    }
+    Ok(claims)
+}
+
 impl ObjectSpec {
     pub fn load(path: &Path) -> Result<Self> {
         Self::from_toml(&crate::base::error::read_input(path)?, path)
@@ -581,9 +618,10 @@ impl ObjectSpec {
             ));
         }
         let mut asset_files = vec![path.to_path_buf()];
+        let claims = region_claims(file, path)?;
         let mut mesh_parts = match &file.mesh {
             Some(m) => {
-                let imported = super::mesh::import(m, path)?;
+                let imported = super::mesh::import(m, path, &claims)?;
                 asset_files.push(imported.file.clone());
                 Some(imported)
             }
@@ -608,7 +646,14 @@ impl ObjectSpec {
             }
             let mut surface = shapes.clone();
             let mut refused_pieces = 0;
-            if let Some(imported) = mesh_parts.as_mut() {
+            if let Some(group) = mesh_parts.as_mut().and_then(|m| m.take_region(&p.name)) {
+                shapes.extend(group.pieces);
+                refused_pieces += group.refused.len();
+                surface.push((
+                    Iso::identity(),
+                    surface_shape(path, &field("region"), group.surface)?,
+                ));
+            } else if let Some(imported) = mesh_parts.as_mut() {
                 let groups = if p.mesh_groups.is_empty() {
                     vec![p.name.clone()]
                 } else {

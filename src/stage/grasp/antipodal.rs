@@ -99,6 +99,18 @@ struct Pair {
     one_sided: Option<Vector3<f64>>,
 }
 
+impl Pair {
+    /// Where the pads meet the part: the two observed points, or for a one-sided pair the first point
+    /// and the unseen far contact, as far along the closing axis as the part was seen to reach.
+    fn contacts(&self, points: &[Point3<f64>]) -> (Point3<f64>, Point3<f64>) {
+        let (a, b) = (points[self.a], points[self.b]);
+        match self.one_sided {
+            Some(u) => (a, a + u * (b - a).dot(&u)),
+            None => (a, b),
+        }
+    }
+}
+
 impl AntipodalGenerator {
     pub fn new(gripper: GripperModel, settings: AntipodalSettings) -> Self {
         AntipodalGenerator { gripper, settings }
@@ -125,10 +137,11 @@ impl AntipodalGenerator {
         grid: &VoxelGrid,
         mask: &[bool],
         rng: &mut ChaCha8Rng,
-    ) -> Vec<Pair> {
+    ) -> (Vec<Pair>, Vec<usize>, Vec<usize>) {
         let cos_cone = self.settings.cos_cone();
         let (max_span, firsts) = (self.max_span(), self.first_contacts(masked, rng));
         let mut pairs = Vec::new();
+        let mut unpaired = Vec::new();
         for &a in &firsts {
             let mut best: Option<Pair> = None;
             grid.for_each_within(points, &points[a], max_span, |b| {
@@ -154,38 +167,46 @@ impl AntipodalGenerator {
                     });
                 }
             });
-            pairs.extend(best);
-        }
-        // Many first contacts find the same pinch; keep the best pair per 4 mm centre cell and closing
-        // direction (either sign), in first-seen order.
-        let mut cells: std::collections::HashMap<[i64; 6], usize> =
-            std::collections::HashMap::new();
-        let mut unique: Vec<Pair> = Vec::new();
-        for p in pairs {
-            let c = nalgebra::center(&points[p.a], &points[p.b]);
-            let mut u = (points[p.b] - points[p.a]).normalize();
-            if u.x < 0.0 || (u.x == 0.0 && u.y < 0.0) {
-                u = -u;
-            }
-            let key = [
-                (c.x / 0.004).floor() as i64,
-                (c.y / 0.004).floor() as i64,
-                (c.z / 0.004).floor() as i64,
-                (u.x * 4.0).round() as i64,
-                (u.y * 4.0).round() as i64,
-                (u.z * 4.0).round() as i64,
-            ];
-            match cells.get(&key) {
-                Some(&i) if unique[i].quality >= p.quality => {}
-                Some(&i) => unique[i] = p,
-                None => {
-                    cells.insert(key, unique.len());
-                    unique.push(p);
-                }
+            match best {
+                Some(p) => pairs.push(p),
+                None => unpaired.push(a),
             }
         }
-        unique
+        (distinct_pairs(pairs, points), firsts, unpaired)
     }
+}
+
+/// Many first contacts find the same pinch: keeps the best pair per 4 mm centre cell and closing
+/// direction (either sign), in first-seen order. A one-sided pair's centre and axis are those its
+/// grasp will use (the far contact projected onto the closing axis).
+fn distinct_pairs(pairs: Vec<Pair>, points: &[Point3<f64>]) -> Vec<Pair> {
+    let mut cells: std::collections::HashMap<[i64; 6], usize> = std::collections::HashMap::new();
+    let mut unique: Vec<Pair> = Vec::new();
+    for p in pairs {
+        let (pa, pb) = p.contacts(points);
+        let c = nalgebra::center(&pa, &pb);
+        let mut u = (pb - pa).normalize();
+        if u.x < 0.0 || (u.x == 0.0 && u.y < 0.0) {
+            u = -u;
+        }
+        let key = [
+            (c.x / 0.004).floor() as i64,
+            (c.y / 0.004).floor() as i64,
+            (c.z / 0.004).floor() as i64,
+            (u.x * 4.0).round() as i64,
+            (u.y * 4.0).round() as i64,
+            (u.z * 4.0).round() as i64,
+        ];
+        match cells.get(&key) {
+            Some(&i) if unique[i].quality >= p.quality => {}
+            Some(&i) => unique[i] = p,
+            None => {
+                cells.insert(key, unique.len());
+                unique.push(p);
+            }
+        }
+    }
+    unique
 }
 
 impl AntipodalGenerator {
@@ -197,14 +218,13 @@ impl AntipodalGenerator {
         &self,
         points: &[Point3<f64>],
         normals: &[Vector3<f64>],
-        masked: &[usize],
         grid: &VoxelGrid,
         mask: &[bool],
-        rng: &mut ChaCha8Rng,
+        firsts: &[usize],
     ) -> Vec<Pair> {
-        let (max_span, firsts) = (self.max_span(), self.first_contacts(masked, rng));
+        let max_span = self.max_span();
         let mut pairs = Vec::new();
-        for &a in &firsts {
+        for &a in firsts {
             let inward = -normals[a];
             let level = Vector3::new(inward.x, inward.y, 0.0);
             // A steep normal (the top of the knob) gives no sideways closing axis.
@@ -264,7 +284,8 @@ impl AntipodalGenerator {
             return Vec::new();
         }
         let mut rng = ChaCha8Rng::seed_from_u64(req.seed);
-        let pairs = self.pairs(points, &normals, &masked, &grid, &req.mask.mask, &mut rng);
+        let (pairs, firsts, unpaired) =
+            self.pairs(points, &normals, &masked, &grid, &req.mask.mask, &mut rng);
         let centroid = points
             .iter()
             .fold(Vector3::zeros(), |acc, p| acc + p.coords)
@@ -274,14 +295,7 @@ impl AntipodalGenerator {
         let down = -Vector3::z();
         let evaluate = |pair: &Pair| -> Vec<GraspCandidate> {
             let mut out = Vec::new();
-            let (pa, pb) = match pair.one_sided {
-                // The unseen far contact: as far along the closing axis as the part was seen to reach.
-                Some(u) => (
-                    points[pair.a],
-                    points[pair.a] + u * (points[pair.b] - points[pair.a]).dot(&u),
-                ),
-                None => (points[pair.a], points[pair.b]),
-            };
+            let (pa, pb) = pair.contacts(points);
             let center = nalgebra::center(&pa, &pb);
             // Any closing direction inside both friction cones is antipodal; take the most level one
             // (a horizontal closing axis keeps both fingers at one height and loads the pads evenly).
@@ -375,10 +389,13 @@ impl AntipodalGenerator {
                 .collect()
         };
         let mut out = evaluate_all(&pairs);
-        if out.is_empty() && s.one_sided {
-            let one_sided =
-                self.one_sided_pairs(points, &normals, &masked, &grid, &req.mask.mask, &mut rng);
-            out = evaluate_all(&one_sided);
+        if s.one_sided {
+            // Every first contact without an observed opposite gets a one-sided hypothesis; when no
+            // two-sided pair gave a grasp, every first contact does.
+            let from = if out.is_empty() { &firsts } else { &unpaired };
+            let one_sided = self.one_sided_pairs(points, &normals, &grid, &req.mask.mask, from);
+            let one_sided = distinct_pairs(one_sided, points);
+            out.extend(evaluate_all(&one_sided));
         }
         // Best first; ties broken by generation order, which is seeded, so the ranking is deterministic.
         out.sort_by(|a, b| b.score.total_cmp(&a.score));

@@ -1,0 +1,185 @@
+//! The real-mesh set (`scenes/objects-real`, issue 37): MyoSuite 2.2.0's object_sim models, fetched from
+//! PyPI into the cache on first use and cut into parts by the boxes their object files write down. The
+//! tests that need the wheel are `#[ignore]`d in a plain `cargo test` (a 52 MB download); `.ci/run`
+//! runs them. They decompose three objects, the knife, the frying pan and the hammer: about 2.5 min of
+//! CoACD from a cold cache. All eleven take about 25 min on 2 cores (docs/decisions/0010-real-objects.md).
+
+mod common;
+
+use std::path::Path;
+
+use partgrasp::model::scene::ObjectSpec;
+
+fn real(name: &str) -> ObjectSpec {
+    ObjectSpec::load(&common::root().join(format!("scenes/objects-real/{name}.toml")))
+        .expect("real object loads")
+}
+
+#[test]
+fn a_package_missing_from_the_cache_is_an_error_naming_mesh_package_when_fetching_is_off() {
+    let cache = tempfile::tempdir().unwrap();
+    let out = common::partgrasp()
+        .args(["objects", "list", "--dir", "scenes/objects-real"])
+        .env("RUST_BACKTRACE", "0")
+        .env("PARTGRASP_CACHE_DIR", cache.path())
+        .env("PARTGRASP_PACKAGE_NO_FETCH", "1")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    for want in [
+        "objects-real/",
+        "mesh.package",
+        "MyoSuite",
+        "PARTGRASP_PACKAGE_NO_FETCH",
+    ] {
+        assert!(stderr.contains(want), "`{want}` not in: {stderr}");
+    }
+}
+
+#[test]
+#[ignore = "fetches MyoSuite 2.2.0 from PyPI (52 MB) and decomposes its objects with CoACD; .ci/run runs it"]
+fn the_knife_and_the_frying_pan_are_cut_into_their_parts_with_every_piece_valid() {
+    for (name, cut, rest) in [("knife", "handle", "blade"), ("fryingpan", "handle", "pan")] {
+        let o = real(name);
+        let names: Vec<_> = o.parts.iter().map(|p| p.name.as_str()).collect();
+        assert_eq!(names, [cut, rest], "{name}");
+        for p in &o.parts {
+            assert!(!p.shapes.is_empty(), "{name}/{}: no pieces", p.name);
+            assert_eq!(p.refused_pieces, 0, "{name}/{}", p.name);
+        }
+        // The box took the handle: every handle piece lies on the handle's side of the cut (within 5 mm:
+        // a triangle whose centroid is inside may reach past the plane, and CoACD remeshes the surface).
+        let rotation = nalgebra::UnitQuaternion::identity();
+        let handle = &o.parts[0];
+        let (axis, cut_at) = if name == "knife" {
+            (1, -0.028)
+        } else {
+            (0, 0.036)
+        };
+        for (pose, shape) in &handle.shapes {
+            let b = shape.compute_aabb(&partgrasp::base::math::to_pose(&(rotation * pose)));
+            let (lo, hi) = (b.mins[axis] as f64, b.maxs[axis] as f64);
+            let inside = if name == "knife" {
+                hi <= cut_at + 0.005
+            } else {
+                lo >= cut_at - 0.005
+            };
+            assert!(
+                inside,
+                "{name}: a handle piece spans [{lo}, {hi}] across the cut at {cut_at}"
+            );
+        }
+    }
+}
+
+#[test]
+#[ignore = "fetches MyoSuite 2.2.0 from PyPI (52 MB) and decomposes its objects with CoACD; .ci/run runs it"]
+fn the_knife_and_the_frying_pan_are_lifted_by_their_handles_with_the_oracle_on_both_robots() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = common::root();
+    let scenario = common::write(
+        dir.path(),
+        "real.toml",
+        &format!(
+            "name = \"real-ci\"\nseed = 20261224\nlayout = \"{}\"\nobjects_dir = \"{}\"\n\
+             robots_dir = \"{}\"\nrobots = [\"franka_panda\", \"ur5e_shadow\"]\nsegmenter = \"oracle\"\n\
+             prompt_forms = [\"{{part}}\", \"{{part}} of a {{object}}\"]\nplacements = 3\n\n\
+             [[objects]]\nname = \"knife\"\npart = \"handle\"\n\n[[objects]]\nname = \"fryingpan\"\npart = \"handle\"\n",
+            root.join("scenes/tabletop.toml").display(),
+            root.join("scenes/objects-real").display(),
+            root.join("robots").display(),
+        ),
+    );
+    let run = dir.path().join("run");
+    let out = common::partgrasp()
+        .args(["run", "--quiet", "--out"])
+        .arg(&run)
+        .arg(&scenario)
+        .env("RUST_BACKTRACE", "0")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let records = std::fs::read_to_string(run.join("episodes.jsonl")).unwrap();
+    let records: Vec<serde_json::Value> = records
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(records.len(), 24);
+    let failure = |r: &serde_json::Value| r["failure"].as_str().unwrap_or("").to_string();
+    let faults: Vec<_> = records
+        .iter()
+        .filter(|r| failure(r).contains("fault"))
+        .map(|r| format!("{}: {}", r["episode_id"], r["failure_detail"]))
+        .collect();
+    assert!(faults.is_empty(), "{faults:?}");
+    let lifted = records.iter().filter(|r| r["success"] == true).count();
+    // Measured 23/24 (the frying pan pivoted once in the Franka's grip).
+    assert!(lifted >= 20, "{lifted}/24 lifted by the handle");
+    assert!(Path::new(&run.join("manifest.json")).is_file());
+}
+
+/// The position of the grasp in the object's frame, from a record's `grasp_pose` and `object_pose`
+/// (`[x, y, z, qx, qy, qz, qw]`, world).
+fn grasp_in_object_frame(r: &serde_json::Value) -> nalgebra::Vector3<f64> {
+    let v = |k: &str| -> Vec<f64> {
+        r[k].as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect()
+    };
+    let (g, o) = (v("grasp_pose"), v("object_pose"));
+    let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+        o[6], o[3], o[4], o[5],
+    ));
+    q.inverse()
+        * (nalgebra::Vector3::new(g[0], g[1], g[2]) - nalgebra::Vector3::new(o[0], o[1], o[2]))
+}
+
+#[test]
+#[ignore = "fetches MyoSuite 2.2.0 from PyPI (52 MB) and decomposes its objects with CoACD; .ci/run runs it"]
+fn a_real_hammer_is_pinched_near_its_centre_of_mass_not_at_the_rounded_end_of_its_handle() {
+    // Two-sided antipodal pairs exist on the real hammer's flat handle only at its rounded end; with
+    // one-sided pairs tried only when no two-sided one gave a grasp, the Franka pinched there, 15 cm
+    // from the centre of mass, and the hammer pivoted about the closing axis (decision 0010).
+    let dir = tempfile::tempdir().unwrap();
+    let out = common::partgrasp()
+        .args([
+            "run",
+            "scenarios/grasp-real.toml",
+            "--segmenter",
+            "oracle",
+            "--quiet",
+        ])
+        .args(["--only", "hammer-handle-franka_panda-part-p0", "--out"])
+        .arg(dir.path().join("run"))
+        .env("RUST_BACKTRACE", "0")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(dir.path().join("run/episodes.jsonl")).unwrap();
+    let r: serde_json::Value = serde_json::from_str(text.lines().next().unwrap()).unwrap();
+    // The centre of mass from the object file's parts: the 200 g head about x = -87 mm, the 100 g
+    // handle about x = +15 mm.
+    let com_x = (0.2 * -0.087 + 0.1 * 0.015) / 0.3;
+    let along = (grasp_in_object_frame(&r).x - com_x).abs();
+    assert!(
+        along < 0.10,
+        "grasped {:.0} mm from the centre of mass",
+        along * 1e3
+    );
+    assert_eq!(
+        r["success"], true,
+        "{}: {}",
+        r["failure"], r["failure_detail"]
+    );
+}
