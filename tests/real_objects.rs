@@ -144,9 +144,9 @@ fn grasp_in_object_frame(r: &serde_json::Value) -> nalgebra::Vector3<f64> {
 #[test]
 #[ignore = "fetches MyoSuite 2.2.0 from PyPI (52 MB) and decomposes its objects with CoACD; .ci/run runs it"]
 fn a_real_hammer_is_pinched_near_its_centre_of_mass_not_at_the_rounded_end_of_its_handle() {
-    // Two-sided antipodal pairs exist on the real hammer's flat handle only at its rounded end; with
-    // one-sided pairs tried only when no two-sided one gave a grasp, the Franka pinched there, 15 cm
-    // from the centre of mass, and the hammer pivoted about the closing axis (decision 0010).
+    // With one-sided pairs tried only when no two-sided pair gave a grasp, the Franka pinched the real
+    // hammer's flat handle at its rounded end, 15 cm from the centre of mass, and the hammer pivoted
+    // about the closing axis (decision 0010).
     let dir = tempfile::tempdir().unwrap();
     let out = common::partgrasp()
         .args([
