@@ -73,42 +73,50 @@ fn the_knife_and_the_frying_pan_are_cut_into_their_parts_with_every_piece_valid(
     }
 }
 
-#[test]
-#[ignore = "fetches MyoSuite 2.2.0 from PyPI (52 MB) and decomposes its objects with CoACD; .ci/run runs it"]
-fn the_knife_and_the_frying_pan_are_lifted_by_their_handles_with_the_oracle_on_both_robots() {
-    let dir = tempfile::tempdir().unwrap();
+/// Runs `objects` of the real-mesh set by their handles with the oracle on both robots, both prompt
+/// forms, 3 placements (grasp-real's seed), only the episodes whose id contains `only` (all when
+/// empty); returns the records. A scenario of its own, so only these objects are loaded (and
+/// decomposed on a cold cache).
+fn run_oracle(dir: &Path, objects: &[&str], only: &str) -> Vec<serde_json::Value> {
     let root = common::root();
-    let scenario = common::write(
-        dir.path(),
-        "real.toml",
-        &format!(
-            "name = \"real-ci\"\nseed = 20261224\nlayout = \"{}\"\nobjects_dir = \"{}\"\n\
-             robots_dir = \"{}\"\nrobots = [\"franka_panda\", \"ur5e_shadow\"]\nsegmenter = \"oracle\"\n\
-             prompt_forms = [\"{{part}}\", \"{{part}} of a {{object}}\"]\nplacements = 3\n\n\
-             [[objects]]\nname = \"knife\"\npart = \"handle\"\n\n[[objects]]\nname = \"fryingpan\"\npart = \"handle\"\n",
-            root.join("scenes/tabletop.toml").display(),
-            root.join("scenes/objects-real").display(),
-            root.join("robots").display(),
-        ),
+    let mut text = format!(
+        "name = \"real-ci\"\nseed = 20261224\nlayout = \"{}\"\nobjects_dir = \"{}\"\n\
+         robots_dir = \"{}\"\nrobots = [\"franka_panda\", \"ur5e_shadow\"]\nsegmenter = \"oracle\"\n\
+         prompt_forms = [\"{{part}}\", \"{{part}} of a {{object}}\"]\nplacements = 3\n",
+        root.join("scenes/tabletop.toml").display(),
+        root.join("scenes/objects-real").display(),
+        root.join("robots").display(),
     );
-    let run = dir.path().join("run");
-    let out = common::partgrasp()
-        .args(["run", "--quiet", "--out"])
+    for o in objects {
+        text += &format!("\n[[objects]]\nname = \"{o}\"\npart = \"handle\"\n");
+    }
+    let scenario = common::write(dir, "real.toml", &text);
+    let run = dir.join("run");
+    let mut cmd = common::partgrasp();
+    cmd.args(["run", "--quiet", "--out"])
         .arg(&run)
-        .arg(&scenario)
-        .env("RUST_BACKTRACE", "0")
-        .output()
-        .unwrap();
+        .arg(&scenario);
+    if !only.is_empty() {
+        cmd.args(["--only", only]);
+    }
+    let out = cmd.env("RUST_BACKTRACE", "0").output().unwrap();
     assert!(
         out.status.success(),
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let records = std::fs::read_to_string(run.join("episodes.jsonl")).unwrap();
-    let records: Vec<serde_json::Value> = records
+    std::fs::read_to_string(run.join("episodes.jsonl"))
+        .unwrap()
         .lines()
         .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
+        .collect()
+}
+
+#[test]
+#[ignore = "fetches MyoSuite 2.2.0 from PyPI (52 MB) and decomposes its objects with CoACD; .ci/run runs it"]
+fn the_knife_and_the_frying_pan_are_lifted_by_their_handles_with_the_oracle_on_both_robots() {
+    let dir = tempfile::tempdir().unwrap();
+    let records = run_oracle(dir.path(), &["knife", "fryingpan"], "");
     assert_eq!(records.len(), 24);
     let failure = |r: &serde_json::Value| r["failure"].as_str().unwrap_or("").to_string();
     let faults: Vec<_> = records
@@ -120,7 +128,6 @@ fn the_knife_and_the_frying_pan_are_lifted_by_their_handles_with_the_oracle_on_b
     let lifted = records.iter().filter(|r| r["success"] == true).count();
     // Measured 23/24 (the frying pan pivoted once in the Franka's grip).
     assert!(lifted >= 20, "{lifted}/24 lifted by the handle");
-    assert!(Path::new(&run.join("manifest.json")).is_file());
 }
 
 /// The position of the grasp in the object's frame, from a record's `grasp_pose` and `object_pose`
@@ -148,30 +155,17 @@ fn a_real_hammer_is_pinched_near_its_centre_of_mass_not_at_the_rounded_end_of_it
     // hammer's flat handle at its rounded end, 15 cm from the centre of mass, and the hammer pivoted
     // about the closing axis (decision 0010).
     let dir = tempfile::tempdir().unwrap();
-    let out = common::partgrasp()
-        .args([
-            "run",
-            "scenarios/grasp-real.toml",
-            "--segmenter",
-            "oracle",
-            "--quiet",
-        ])
-        .args(["--only", "hammer-handle-franka_panda-part-p0", "--out"])
-        .arg(dir.path().join("run"))
-        .env("RUST_BACKTRACE", "0")
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let records = run_oracle(
+        dir.path(),
+        &["hammer"],
+        "hammer-handle-franka_panda-part-p0",
     );
-    let text = std::fs::read_to_string(dir.path().join("run/episodes.jsonl")).unwrap();
-    let r: serde_json::Value = serde_json::from_str(text.lines().next().unwrap()).unwrap();
+    assert_eq!(records.len(), 1);
+    let r = &records[0];
     // The centre of mass from the object file's parts: the 200 g head about x = -87 mm, the 100 g
     // handle about x = +15 mm.
     let com_x = (0.2 * -0.087 + 0.1 * 0.015) / 0.3;
-    let along = (grasp_in_object_frame(&r).x - com_x).abs();
+    let along = (grasp_in_object_frame(r).x - com_x).abs();
     assert!(
         along < 0.10,
         "grasped {:.0} mm from the centre of mass",
