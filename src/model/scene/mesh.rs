@@ -1,7 +1,8 @@
 //! Imported meshes as objects: OBJ groups/objects (`tobj`) or glTF/GLB named nodes/meshes (`gltf`)
 //! become parts; an STL file (`stl_io`) is one group named after the file, which boxes
-//! ([`super::region`]) can cut into parts. The file may come from a PyPI package ([`super::package`]). Each part keeps two geometries, as simulators with real assets do: its triangles as
-//! the surface the camera sees, and their convex decomposition ([`super::decompose`], CoACD by default)
+//! ([`super::region`]) can cut into parts. The file may come from a PyPI package ([`super::package`]).
+//! Each part keeps two geometries, as simulators with real assets do: its triangles as the surface the
+//! camera sees, and their convex decomposition ([`super::decompose`], CoACD by default)
 //! as what the engines collide and integrate mass over (a triangle mesh cannot carry mass or collide
 //! robustly with other meshes in rapier).
 //!
@@ -321,12 +322,17 @@ fn cut_regions(
             *g = rest;
         }
         if taken.triangles.is_empty() {
+            let scope = if c.groups.is_empty() {
+                "the mesh".to_string()
+            } else {
+                format!("group(s) {}", c.groups.join(", "))
+            };
             return Err(Error::invalid(
                 object_file,
                 &c.field,
                 format!(
-                    "a box holding the centroid of at least one triangle still free in {} (object frame: metres, z up, before rest_rpy)",
-                    if c.groups.is_empty() { "the mesh".to_string() } else { format!("group(s) {}", c.groups.join(", ")) }
+                    "a box holding the centroid of at least one triangle still free in {scope} \
+                     (object frame: metres, z up, before rest_rpy)"
                 ),
             ));
         }
@@ -421,13 +427,9 @@ fn read_obj(bytes: &[u8]) -> std::result::Result<BTreeMap<String, Group>, String
 
 /// An STL file (binary or ASCII) as one group named after the file's stem: the format has no groups.
 fn read_stl(bytes: &[u8], file: &Path) -> std::result::Result<BTreeMap<String, Group>, String> {
+    // Both callers bound the vertices and check them finite (`check_vertices`).
     let mesh = stl_io::read_stl(&mut std::io::Cursor::new(bytes))
         .map_err(|e| format!("not a valid STL file: {e}"))?;
-    if mesh.vertices.len() > MAX_MESH_VERTICES {
-        return Err(format!(
-            "more than the {MAX_MESH_VERTICES} vertices a mesh may have (decimate it)"
-        ));
-    }
     let name = file
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())

@@ -646,13 +646,19 @@ impl ObjectSpec {
             }
             let mut surface = shapes.clone();
             let mut refused_pieces = 0;
-            if let Some(group) = mesh_parts.as_mut().and_then(|m| m.take_region(&p.name)) {
+            // An imported group (or region) adds its pieces to the physics and its triangles to what
+            // the camera sees.
+            let mut add = |group: super::mesh::ImportedGroup, f: &str| -> Result<()> {
                 shapes.extend(group.pieces);
                 refused_pieces += group.refused.len();
                 surface.push((
                     Iso::identity(),
-                    surface_shape(path, &field("region"), group.surface)?,
+                    surface_shape(path, &field(f), group.surface)?,
                 ));
+                Ok(())
+            };
+            if let Some(group) = mesh_parts.as_mut().and_then(|m| m.take_region(&p.name)) {
+                add(group, "region")?;
             } else if let Some(imported) = mesh_parts.as_mut() {
                 let groups = if p.mesh_groups.is_empty() {
                     vec![p.name.clone()]
@@ -661,14 +667,7 @@ impl ObjectSpec {
                 };
                 for g in &groups {
                     match imported.take(g) {
-                        Some(group) => {
-                            shapes.extend(group.pieces);
-                            refused_pieces += group.refused.len();
-                            surface.push((
-                                Iso::identity(),
-                                surface_shape(path, &field("mesh_groups"), group.surface)?,
-                            ));
-                        }
+                        Some(group) => add(group, "mesh_groups")?,
                         // A part named only for its shapes is fine; a named group must exist.
                         None if !p.mesh_groups.is_empty() || p.shapes.is_empty() => {
                             return Err(Error::invalid(

@@ -122,7 +122,8 @@ fn fetch(pin: &Pin, dir: &Path) -> Result<PathBuf, String> {
     let dest = dir.join("wheel");
     let _ = std::fs::remove_dir_all(&dest);
     std::fs::rename(&tmp, &dest).map_err(|e| format!("{}: {e}", dest.display()))?;
-    find_wheel(dir).ok_or_else(|| format!("no wheel in {}", dest.display()))
+    let name = wheel.file_name().ok_or("pip downloaded no wheel")?;
+    Ok(dest.join(name))
 }
 
 /// The first `.whl` file in `dir`.
