@@ -110,6 +110,10 @@ const CASES: &[Case] = &[
     Case { object: "bar", ..case("mesh", "region x = [0.1, 0.001]", "objects/bar.toml", "x = [0.001, 0.1]", "x = [0.1, 0.001]", &["parts[0].region.x"]) },
     Case { object: "bar", ..case("mesh", "a region holding no triangle", "objects/bar.toml", "x = [0.001, 0.1]", "x = [0.5, 0.6]", &["parts[0].region", "centroid"]) },
     Case { object: "bar", ..case("mesh", "mesh.package not pinned", "objects/bar.toml", "mesh = { file", "mesh = { package = \"MyoSuite>=2\", file", &["mesh.package", "pinned"]) },
+    Case { object: "rod", ..case("mesh", "part mesh pose xyz = 50 m", "objects/rod.toml", "xyz = [0.05, 0.0, 0.0]", "xyz = [50.0, 0.0, 0.0]", &["parts[0].meshes[0].pose.xyz[0]"]) },
+    Case { object: "rod", ..case("mesh", "part mesh scale = -1", "objects/rod.toml", "file = \"rod.stl\", pose", "file = \"rod.stl\", scale = -1.0, pose", &["parts[0].meshes[0].scale"]) },
+    Case { object: "rod", ..case("mesh", "part mesh file missing", "objects/rod.toml", "file = \"rod.stl\", pose", "file = \"nope.stl\", pose", &["parts[0].meshes[0].file", "nope.stl"]) },
+    Case { object: "rod", ..case("mesh", "part mesh package not pinned", "objects/rod.toml", "file = \"rod.stl\", pose", "package = \"metaworld>=3\", file = \"rod.stl\", pose", &["parts[0].meshes[0].package", "pinned"]) },
     case("object", "a region on an object without a mesh", MUG, "name = \"handle\"\n", "name = \"handle\"\nregion = { x = [0.0, 0.1] }\n", &["parts[1].region", "mesh"]),
     Case { object: "tree", ..case("mesh", "glTF node cycle", "objects/tree.gltf", "\"children\": [1]}, {\"mesh\": 0", "\"children\": [1]}, {\"children\": [0], \"mesh\": 0", &["tree.gltf", "reached twice"]) },
     // layout
@@ -181,6 +185,17 @@ fn write_mesh_objects(dir: &Path) {
         ],
     );
     std::fs::write(dir.join("bar.stl"), stl).unwrap();
+    // `rod`: one box STL that both parts place, the handle's copy 50 mm along x.
+    let rod = common::boxes_ascii_stl("rod", &[([-0.02, -0.01, 0.0], [0.02, 0.01, 0.02])]);
+    std::fs::write(dir.join("rod.stl"), rod).unwrap();
+    std::fs::write(
+        dir.join("rod.toml"),
+        "name = \"rod\"\ncategory = \"rod\"\nfriction = 0.6\n\n\
+         [[parts]]\nname = \"head\"\nmass = 0.05\n\
+         meshes = [{ file = \"rod.stl\", pose = { xyz = [0.05, 0.0, 0.0] } }]\n\n\
+         [[parts]]\nname = \"body\"\nmass = 0.05\nmeshes = [{ file = \"rod.stl\" }]\n",
+    )
+    .unwrap();
     std::fs::write(
         dir.join("bar.toml"),
         "name = \"bar\"\ncategory = \"bar\"\nfriction = 0.6\nmesh = { file = \"bar.stl\" }\n\n\
@@ -301,7 +316,7 @@ fn run_case(c: &Case) -> Outcome {
 #[test]
 fn every_bad_input_is_refused_at_load_naming_the_file_and_the_field() {
     // The sandbox itself is good: the unedited scenario of each object runs.
-    for object in ["mug", "blob", "tree", "bar"] {
+    for object in ["mug", "blob", "tree", "bar", "rod"] {
         let dir = tempfile::tempdir().unwrap();
         let scenario = sandbox(dir.path(), object);
         let out = common::partgrasp()

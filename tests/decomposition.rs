@@ -192,3 +192,61 @@ fn without_coacd_the_error_names_every_place_tried_and_the_vhacd_fallback() {
         assert!(err.contains(needle), "{needle}: {err}");
     }
 }
+
+/// Each part's shapes (what the engines get) and its surface (what the camera sees), as one
+/// axis-aligned box in the object frame.
+fn part_boxes(
+    part: &partgrasp::model::scene::Part,
+) -> [(nalgebra::Vector3<f32>, nalgebra::Vector3<f32>); 2] {
+    let span = |shapes: &[(partgrasp::base::math::Iso, parry3d::shape::SharedShape)]| {
+        shapes.iter().fold(
+            (
+                nalgebra::Vector3::repeat(f32::MAX),
+                nalgebra::Vector3::repeat(f32::MIN),
+            ),
+            |(lo, hi), (iso, s)| {
+                let b = s.compute_aabb(&partgrasp::base::math::to_pose(iso));
+                let (mins, maxs) = (b.mins, b.maxs);
+                (
+                    lo.inf(&nalgebra::Vector3::new(mins.x, mins.y, mins.z)),
+                    hi.sup(&nalgebra::Vector3::new(maxs.x, maxs.y, maxs.z)),
+                )
+            },
+        )
+    };
+    [span(&part.shapes), span(&part.surface)]
+}
+
+#[test]
+fn a_part_mesh_is_placed_by_its_pose_in_the_pieces_and_in_what_the_camera_sees() {
+    // One 40 × 20 × 20 mm box STL for both parts; the head's copy is turned a quarter about z and
+    // moved 50 mm along x, as an asset's MJCF places one STL per part.
+    let dir = tempfile::tempdir().unwrap();
+    let stl = common::boxes_ascii_stl("rod", &[([-0.02, -0.01, 0.0], [0.02, 0.01, 0.02])]);
+    write(dir.path(), "rod.stl", &stl);
+    let toml = write(
+        dir.path(),
+        "rod.toml",
+        "name = \"rod\"\ncategory = \"rod\"\nfriction = 0.6\n\n\
+         [[parts]]\nname = \"head\"\nmass = 0.05\n\n[[parts.meshes]]\nfile = \"rod.stl\"\n\
+         pose = { xyz = [0.05, 0.0, 0.0], rpy = [0.0, 0.0, 1.5707963267948966] }\n\n\
+         [[parts]]\nname = \"body\"\nmass = 0.05\nmeshes = [{ file = \"rod.stl\" }]\n",
+    );
+    let o = ObjectSpec::load(&toml).unwrap();
+    let near =
+        |a: nalgebra::Vector3<f32>, b: [f32; 3]| (a - nalgebra::Vector3::from(b)).norm() < 1e-4;
+    for (which, (lo, hi)) in ["pieces", "surface"].iter().zip(part_boxes(&o.parts[0])) {
+        assert!(
+            near(lo, [0.04, -0.02, 0.0]) && near(hi, [0.06, 0.02, 0.02]),
+            "head {which}: {lo:?} .. {hi:?}"
+        );
+    }
+    for (which, (lo, hi)) in ["pieces", "surface"].iter().zip(part_boxes(&o.parts[1])) {
+        assert!(
+            near(lo, [-0.02, -0.01, 0.0]) && near(hi, [0.02, 0.01, 0.02]),
+            "body {which}: {lo:?} .. {hi:?}"
+        );
+    }
+    // The object file and the STL are its inputs (a run's manifest hashes them), each once.
+    assert_eq!(o.asset_files.len(), 2, "{:?}", o.asset_files);
+}

@@ -1,8 +1,9 @@
 //! The real-mesh set (`scenes/objects-real`, issue 37): MyoSuite 2.2.0's object_sim models, fetched from
-//! PyPI into the cache on first use and cut into parts by the boxes their object files write down. The
-//! tests that need the wheel are `#[ignore]`d in a plain `cargo test` (a 52 MB download); `.ci/run`
-//! runs them. They decompose three objects, the knife, the frying pan and the hammer: about 2.5 min of
-//! CoACD from a cold cache. All eleven take about 25 min on 2 cores (docs/decisions/0010-real-objects.md).
+//! PyPI into the cache on first use and cut into parts by the boxes their object files write down, and
+//! Meta-World 3.1.2's, one STL per part placed as its MJCF places them. The tests that need a wheel
+//! are `#[ignore]`d in a plain `cargo test` (downloads of 52 and 37 MB); `.ci/run` runs them. They
+//! decompose four objects, the knife, the frying pan, the hammer and the cup: about 4 min of CoACD from
+//! a cold cache (docs/decisions/0010-real-objects.md).
 
 mod common;
 
@@ -16,7 +17,7 @@ fn real(name: &str) -> ObjectSpec {
 }
 
 #[test]
-fn a_package_missing_from_the_cache_is_an_error_naming_mesh_package_when_fetching_is_off() {
+fn a_package_missing_from_the_cache_is_an_error_naming_its_package_field_when_fetching_is_off() {
     let cache = tempfile::tempdir().unwrap();
     let out = common::partgrasp()
         .args(["objects", "list", "--dir", "scenes/objects-real"])
@@ -27,14 +28,21 @@ fn a_package_missing_from_the_cache_is_an_error_naming_mesh_package_when_fetchin
         .unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{stderr}");
+    // The first object listed that needs a wheel: an object-level `mesh.package` (MyoSuite) or a
+    // part's `parts[i].meshes[k].package` (Meta-World).
     for want in [
         "objects-real/",
-        "mesh.package",
-        "MyoSuite",
+        "package`: PyPI's ",
+        "==",
+        "not in the cache",
         "PARTGRASP_PACKAGE_NO_FETCH",
     ] {
         assert!(stderr.contains(want), "`{want}` not in: {stderr}");
     }
+    assert!(
+        stderr.contains("`mesh.package`") || stderr.contains(".meshes[0].package`"),
+        "{stderr}"
+    );
 }
 
 #[test]
@@ -71,6 +79,55 @@ fn the_knife_and_the_frying_pan_are_cut_into_their_parts_with_every_piece_valid(
             );
         }
     }
+}
+
+#[test]
+#[ignore = "fetches Meta-World 3.1.2 from PyPI (37 MB) and decomposes its cup with CoACD; .ci/run runs it"]
+fn the_meta_world_cup_is_assembled_from_one_file_per_part_with_its_handle_on_its_body() {
+    // Each part is its own STL placed by the pose Meta-World's mug.xml gives its geom; a wrong pose
+    // (or none) leaves the handle inside the body, floating beside it, or lying flat.
+    let o = real("cup");
+    let names: Vec<_> = o.parts.iter().map(|p| p.name.as_str()).collect();
+    assert_eq!(names, ["handle", "body"]);
+    for p in &o.parts {
+        assert!(!p.shapes.is_empty(), "{}: no pieces", p.name);
+        assert_eq!(p.refused_pieces, 0, "{}", p.name);
+    }
+    let pose = |iso: &partgrasp::base::math::Iso| partgrasp::base::math::to_pose(iso);
+    // The handle touches the body: its nearest piece within 2 mm of a body piece.
+    let gap = o.parts[0]
+        .shapes
+        .iter()
+        .flat_map(|(a, sa)| {
+            o.parts[1].shapes.iter().map(move |(b, sb)| {
+                parry3d::query::distance(&pose(a), sa.as_ref(), &pose(b), sb.as_ref())
+                    .expect("convex pieces")
+                    .distance
+            })
+        })
+        .fold(f32::MAX, f32::min);
+    assert!(gap < 0.002, "the handle is {gap} m from the body");
+    // It stands out from the body's 27 mm radius along +x as a vertical loop: 10 mm thick in y, taller
+    // than it is thick.
+    let (lo, hi) = o.parts[0].shapes.iter().fold(
+        ([f32::MAX; 3], [f32::MIN; 3]),
+        |(mut lo, mut hi), (iso, shape)| {
+            let b = shape.compute_aabb(&pose(iso));
+            for k in 0..3 {
+                lo[k] = lo[k].min(b.mins[k]);
+                hi[k] = hi[k].max(b.maxs[k]);
+            }
+            (lo, hi)
+        },
+    );
+    assert!(
+        hi[0] > 0.05 && lo[0] > 0.015,
+        "handle x {} .. {}",
+        lo[0],
+        hi[0]
+    );
+    assert!(hi[1] - lo[1] < 0.015, "handle y {} .. {}", lo[1], hi[1]);
+    assert!(hi[2] - lo[2] > 0.03, "handle z {} .. {}", lo[2], hi[2]);
 }
 
 /// Runs `objects` of the real-mesh set by their handles with the oracle on both robots, both prompt

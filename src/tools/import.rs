@@ -109,7 +109,7 @@ pub fn import(req: &ImportRequest, ask: Option<Asker>) -> Result<Imported> {
             "a new object name (this file exists; --force overwrites it)",
         ));
     }
-    let (groups, file_up) = mesh::read_groups(&req.mesh, &req.mesh)?;
+    let (groups, file_up) = mesh::read_groups(&req.mesh, &req.mesh, "mesh")?;
     let mut report = String::new();
     let vertices: usize = groups.values().map(|g| g.vertices.len()).sum();
     let _ = writeln!(
@@ -520,6 +520,7 @@ fn object_file(
             friction: None,
             albedo: None,
             region: None,
+            meshes: Vec::new(),
             shapes: Vec::new(),
         })
         .collect();
@@ -541,6 +542,7 @@ fn object_file(
             threshold: None,
             max_pieces: None,
             resolution: None,
+            pose: None,
         }),
         parts,
     })

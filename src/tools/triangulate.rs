@@ -98,6 +98,7 @@ pub fn triangulate(path: &Path, edge: f64, out: &Path) -> Result<(PathBuf, PathB
         threshold: None,
         max_pieces: None,
         resolution: None,
+        pose: None,
     });
     for p in &mut file.parts {
         p.shapes.clear();

@@ -145,6 +145,43 @@ pub const OBJECT_RULES: &[Rule] = &[
         Closed(-TURN, TURN),
         "an angle (rad)",
     ),
+    rule(
+        "mesh.pose.xyz[]",
+        Closed(-OBJECT_SIZE, OBJECT_SIZE),
+        "a coordinate (m)",
+    ),
+    rule("mesh.pose.rpy[]", Closed(-TURN, TURN), "an angle (rad)"),
+    // A part's own meshes (`[[parts.meshes]]`) take the object-level mesh's ranges.
+    rule(
+        "parts[].meshes[].scale",
+        AboveTo(0.0, 1e3),
+        "a scale factor",
+    ),
+    rule(
+        "parts[].meshes[].resolution",
+        Int(8, 256),
+        "a VHACD voxel resolution",
+    ),
+    rule(
+        "parts[].meshes[].threshold",
+        Closed(0.01, 1.0),
+        "a CoACD concavity threshold",
+    ),
+    rule(
+        "parts[].meshes[].max_pieces",
+        Int(0, 1024),
+        "a number of convex pieces (0: no limit)",
+    ),
+    rule(
+        "parts[].meshes[].pose.xyz[]",
+        Closed(-OBJECT_SIZE, OBJECT_SIZE),
+        "a coordinate (m)",
+    ),
+    rule(
+        "parts[].meshes[].pose.rpy[]",
+        Closed(-TURN, TURN),
+        "an angle (rad)",
+    ),
 ];
 
 /// `scenes/<layout>.toml`.

@@ -155,6 +155,7 @@ fn part(name: &str, synonyms: &[&str], mass: f64, shapes: Vec<ShapeSpec>) -> Par
         albedo: None,
         mesh_groups: Vec::new(),
         region: None,
+        meshes: Vec::new(),
         shapes,
     }
 }

@@ -21,7 +21,7 @@ use super::decompose::{self, Method, Refused, Settings, TriMesh};
 use super::region::{self, Region};
 
 use crate::base::error::{Error, Result};
-use crate::base::math::Iso;
+use crate::base::math::{Iso, PoseSpec};
 
 /// Which axis of the file points up. glTF's convention is +y; OBJ has none (we default to +z).
 #[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, clap::ValueEnum)]
@@ -70,6 +70,11 @@ pub struct MeshSource {
     /// VHACD voxel resolution (64 unless given): higher follows concavities more closely, slower.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub resolution: Option<u32>,
+    /// Where the file's frame sits in the object frame, applied after `scale` and `up`: a part's
+    /// own mesh placed as its asset's MJCF places it (`pos`, `euler`), the way asset packages that
+    /// ship one STL per part assemble an object.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pose: Option<PoseSpec>,
 }
 
 impl MeshSource {
@@ -202,8 +207,13 @@ pub fn parse_mesh(bytes: &[u8], file: &Path) -> Result<(usize, usize)> {
 }
 
 /// The named groups of a mesh file as the file has them (no scale, no axes), and the file format's up
-/// axis (+y for glTF, +z for OBJ and STL). `object_file` names the field in errors (`mesh.file`).
-pub fn read_groups(file: &Path, object_file: &Path) -> Result<(BTreeMap<String, TriMesh>, UpAxis)> {
+/// axis (+y for glTF, +z for OBJ and STL). `object_file` and `field` (`mesh`) name the field in errors
+/// (`mesh.file`).
+pub fn read_groups(
+    file: &Path,
+    object_file: &Path,
+    field: &str,
+) -> Result<(BTreeMap<String, TriMesh>, UpAxis)> {
     let mesh_err = |message: String| Error::Mesh {
         path: file.to_path_buf(),
         message,
@@ -223,7 +233,7 @@ pub fn read_groups(file: &Path, object_file: &Path) -> Result<(BTreeMap<String, 
         _ => {
             return Err(Error::invalid(
                 object_file,
-                "mesh.file",
+                format!("{field}.file"),
                 "a .obj, .stl, .glb or .gltf file",
             ))
         }
@@ -238,17 +248,19 @@ pub fn read_groups(file: &Path, object_file: &Path) -> Result<(BTreeMap<String, 
 }
 
 /// Reads `src`'s file (fetching its package first if it names one), cuts the parts' regions out of its
-/// groups in the claims' order, and decomposes every region and every group left.
+/// groups in the claims' order, and decomposes every region and every group left. `field` is where
+/// `src` sits in the object file (`mesh`, `parts[2].meshes[0]`), for errors.
 pub fn import(
     src: &MeshSource,
     object_file: &Path,
+    field: &str,
     claims: &[RegionClaim],
 ) -> Result<ImportedMesh> {
     let file = match &src.package {
         Some(req) => super::package::file(req, &src.file).map_err(|message| {
             Error::invalid(
                 object_file,
-                "mesh.package",
+                format!("{field}.package"),
                 format!("PyPI's {req} holding {}: {message}", src.file.display()),
             )
         })?,
@@ -257,26 +269,44 @@ pub fn import(
             .unwrap_or(Path::new("."))
             .join(&src.file),
     };
+    if !file.is_file() {
+        return Err(Error::invalid(
+            object_file,
+            format!("{field}.file"),
+            format!(
+                "a mesh file, relative to the object file ({} is none)",
+                file.display()
+            ),
+        ));
+    }
     if !(src.scale > 0.0 && src.scale.is_finite()) {
         return Err(Error::invalid(
             object_file,
-            "mesh.scale",
+            format!("{field}.scale"),
             "a positive number",
         ));
     }
-    let (groups, default_up) = read_groups(&file, object_file)?;
+    let (groups, default_up) = read_groups(&file, object_file, field)?;
     let up = src.up.unwrap_or(default_up);
     let settings = src.settings();
     if !(8..=256).contains(&settings.resolution) {
         return Err(Error::invalid(
             object_file,
-            "mesh.resolution",
+            format!("{field}.resolution"),
             "a VHACD resolution from 8 to 256",
         ));
     }
+    let placed = src.pose.as_ref().map(PoseSpec::to_iso);
     let mut groups: BTreeMap<String, TriMesh> = groups
         .into_iter()
-        .map(|(name, g)| (name, in_object_frame(g, src.scale, up)))
+        .map(|(name, g)| {
+            let g = in_object_frame(g, src.scale, up);
+            let g = match &placed {
+                Some(pose) => moved(g, pose),
+                None => g,
+            };
+            (name, g)
+        })
         .collect();
     let cut = cut_regions(&mut groups, claims, object_file)?;
     let decomposer = decompose::decomposer(&settings);
@@ -301,6 +331,17 @@ pub fn import(
         groups,
         regions,
     })
+}
+
+/// A part's own mesh file (`parts[i].meshes[k]`, named by `field`): the file it read and every group
+/// of it, decomposed.
+pub fn import_all(
+    src: &MeshSource,
+    object_file: &Path,
+    field: &str,
+) -> Result<(PathBuf, Vec<ImportedGroup>)> {
+    let imported = import(src, object_file, field, &[])?;
+    Ok((imported.file, imported.groups.into_values().collect()))
 }
 
 /// Moves each claim's triangles out of its groups into a mesh of its own (by part name); groups left
@@ -382,6 +423,15 @@ pub fn in_object_frame(mut g: Group, scale: f64, up: UpAxis) -> TriMesh {
             UpAxis::Y => [x, -z, y],
         };
         *v = [x * scale, y * scale, z * scale];
+    }
+    g
+}
+
+/// `g` moved by `pose` (object_from_file).
+fn moved(mut g: TriMesh, pose: &Iso) -> TriMesh {
+    for v in &mut g.vertices {
+        let p = pose * Point3::new(v[0], v[1], v[2]);
+        *v = [p.x, p.y, p.z];
     }
     g
 }

@@ -105,6 +105,10 @@ pub struct PartFile {
     /// the mesh's when none are named): for a mesh that comes as one piece ([`super::region`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub region: Option<super::region::Region>,
+    /// Mesh files of this part alone, each placed by its `pose` (every group of each is this part's):
+    /// for asset packages that ship one STL per part.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub meshes: Vec<super::mesh::MeshSource>,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub shapes: Vec<ShapeSpec>,
 }
@@ -621,7 +625,7 @@ impl ObjectSpec {
         let claims = region_claims(file, path)?;
         let mut mesh_parts = match &file.mesh {
             Some(m) => {
-                let imported = super::mesh::import(m, path, &claims)?;
+                let imported = super::mesh::import(m, path, "mesh", &claims)?;
                 asset_files.push(imported.file.clone());
                 Some(imported)
             }
@@ -657,6 +661,15 @@ impl ObjectSpec {
                 ));
                 Ok(())
             };
+            for (k, m) in p.meshes.iter().enumerate() {
+                let imported = super::mesh::import_all(m, path, &field(&format!("meshes[{k}]")))?;
+                if !asset_files.contains(&imported.0) {
+                    asset_files.push(imported.0);
+                }
+                for group in imported.1 {
+                    add(group, "meshes")?;
+                }
+            }
             if let Some(group) = mesh_parts.as_mut().and_then(|m| m.take_region(&p.name)) {
                 add(group, "region")?;
             } else if let Some(imported) = mesh_parts.as_mut() {
@@ -669,7 +682,9 @@ impl ObjectSpec {
                     match imported.take(g) {
                         Some(group) => add(group, "mesh_groups")?,
                         // A part named only for its shapes is fine; a named group must exist.
-                        None if !p.mesh_groups.is_empty() || p.shapes.is_empty() => {
+                        None if !p.mesh_groups.is_empty()
+                            || (p.shapes.is_empty() && p.meshes.is_empty()) =>
+                        {
                             return Err(Error::invalid(
                                 path,
                                 field("mesh_groups"),
