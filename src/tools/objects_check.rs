@@ -68,10 +68,15 @@ impl ObjectCheck {
 pub fn check(path: &Path, png: Option<&Path>) -> Result<ObjectCheck> {
     let object = ObjectSpec::load(path)?;
     let file = crate::model::scene::ObjectFile::load(path)?;
-    let decomposer = match &file.mesh {
-        Some(m) => m.settings().method.name().to_string(),
-        None => "primitives".to_string(),
-    };
+    // The object's mesh, else a part's own (`[[parts.meshes]]`).
+    let decomposer = file
+        .mesh
+        .iter()
+        .chain(file.parts.iter().flat_map(|p| &p.meshes))
+        .next()
+        .map_or("primitives".to_string(), |m| {
+            m.settings().method.name().to_string()
+        });
     let (lo, hi) = object.aabb(&nalgebra::UnitQuaternion::identity());
     let longest = (hi - lo).max();
     let voxel = (longest / VOXELS_ACROSS).max(4e-4);
