@@ -198,23 +198,10 @@ fn without_coacd_the_error_names_every_place_tried_and_the_vhacd_fallback() {
 fn part_boxes(
     part: &partgrasp::model::scene::Part,
 ) -> [(nalgebra::Vector3<f32>, nalgebra::Vector3<f32>); 2] {
-    let span = |shapes: &[(partgrasp::base::math::Iso, parry3d::shape::SharedShape)]| {
-        shapes.iter().fold(
-            (
-                nalgebra::Vector3::repeat(f32::MAX),
-                nalgebra::Vector3::repeat(f32::MIN),
-            ),
-            |(lo, hi), (iso, s)| {
-                let b = s.compute_aabb(&partgrasp::base::math::to_pose(iso));
-                let (mins, maxs) = (b.mins, b.maxs);
-                (
-                    lo.inf(&nalgebra::Vector3::new(mins.x, mins.y, mins.z)),
-                    hi.sup(&nalgebra::Vector3::new(maxs.x, maxs.y, maxs.z)),
-                )
-            },
-        )
-    };
-    [span(&part.shapes), span(&part.surface)]
+    [
+        common::shapes_aabb(&part.shapes),
+        common::shapes_aabb(&part.surface),
+    ]
 }
 
 #[test]

@@ -109,17 +109,7 @@ fn the_meta_world_cup_is_assembled_from_one_file_per_part_with_its_handle_on_its
     assert!(gap < 0.002, "the handle is {gap} m from the body");
     // It stands out from the body's 27 mm radius along +x as a vertical loop: 10 mm thick in y, taller
     // than it is thick.
-    let (lo, hi) = o.parts[0].shapes.iter().fold(
-        ([f32::MAX; 3], [f32::MIN; 3]),
-        |(mut lo, mut hi), (iso, shape)| {
-            let b = shape.compute_aabb(&pose(iso));
-            for k in 0..3 {
-                lo[k] = lo[k].min(b.mins[k]);
-                hi[k] = hi[k].max(b.maxs[k]);
-            }
-            (lo, hi)
-        },
-    );
+    let (lo, hi) = common::shapes_aabb(&o.parts[0].shapes);
     assert!(
         hi[0] > 0.05 && lo[0] > 0.015,
         "handle x {} .. {}",

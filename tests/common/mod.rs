@@ -259,3 +259,20 @@ pub fn python_server(script: &str, extra: &[&str]) -> PythonServer {
         .to_string();
     PythonServer { child, url }
 }
+
+/// The axis-aligned box (object frame) around posed shapes: a part's `shapes` (what the engines get)
+/// or its `surface` (what the camera sees).
+pub fn shapes_aabb(
+    shapes: &[(partgrasp::base::math::Iso, parry3d::shape::SharedShape)],
+) -> (nalgebra::Vector3<f32>, nalgebra::Vector3<f32>) {
+    shapes.iter().fold(
+        (
+            nalgebra::Vector3::repeat(f32::MAX),
+            nalgebra::Vector3::repeat(f32::MIN),
+        ),
+        |(lo, hi), (iso, s)| {
+            let b = s.compute_aabb(&partgrasp::base::math::to_pose(iso));
+            (lo.inf(&b.mins.into()), hi.sup(&b.maxs.into()))
+        },
+    )
+}
